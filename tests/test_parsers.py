@@ -200,3 +200,21 @@ def test_lost_beams_are_missing_rows(folder):
     half.write_text("q1,q2,q3,q4,q5,q6,x,y,z\n1,2,3,4,5,6,100,,300\n")
     with pytest.raises(InputError, match="line 2: column y: empty cell"):
         read_measurements(half, 6)
+
+
+# ------------------------------------------------------------------ number cells
+from robocal.measure.tables import parse_number  # noqa: E402
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False), st.sampled_from(["{!r}", "{:.6e}", "{:.3f}", " {!r} "]))
+def test_every_decimal_spelling_of_a_float_parses_back(x, spelling):
+    text = spelling.format(x)
+    assert parse_number(text) == pytest.approx(float(text.strip()), rel=0, abs=0)
+
+
+@given(st.integers(1, 10**6), st.integers(0, 9))
+def test_python_only_spellings_are_not_numbers(whole, digit):
+    """float() takes '1_000' and any Unicode digits; a CSV cell must be plain ASCII decimal."""
+    for text in (f"{whole}_{digit}", chr(0x0660 + digit) + str(whole), f"{whole}\u00a0{digit}", f"0x{whole}"):
+        with pytest.raises(ValueError):
+            parse_number(text)

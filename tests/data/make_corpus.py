@@ -82,6 +82,8 @@ def main() -> None:
     # ---- cells
     write(BAD / "non_numeric.csv", table(HEADER, edit(few, 2, 2, "abc")))     # line 5, q3
     write(BAD / "nan.csv", table(HEADER, edit(few, 1, 7, "NaN")))             # line 4, y
+    write(BAD / "underscore_number.csv", table(HEADER, edit(few, 3, 6, "1_250.5")))  # line 6, x: float() takes it
+    write(BAD / "arabic_digits.csv", table(HEADER, edit(few, 0, 8, "\u0663\u0660\u0660")))  # line 3, z
     write(BAD / "inf.csv", table(HEADER, edit(few, 3, 6, "inf")))             # line 6, x
     write(BAD / "empty_cell.csv", table(HEADER, edit(few, 2, 8, "")))         # line 5, z
     write(BAD / "joint_limits.csv", table(HEADER, edit(few, 2, 1, "120")))    # line 5, q2 (limits +-100)
@@ -103,6 +105,7 @@ def main() -> None:
     write(BAD / "syntax_error.yaml", robot.replace("- {theta: 0.0, d: 295.0,", "- {theta: 0.0, d: 295.0,,"))  # line 9
     write(BAD / "python_tag.yaml", robot.replace("name: seed-abb-6r", 'name: !!python/object/apply:os.system ["echo pwned > PWNED"]'))
     write(BAD / "unknown_convention.yaml", robot.replace("convention: dh", "convention: denavit"))
+    write(BAD / "duplicate_key.yaml", robot.replace("tool: {x: 30.0,", "tool: {x: 30.0, x: 31.0,"))  # line 12
     write(BAD / "unhashable_key.yaml", robot.replace("tool: {x: 30.0,", "tool: {[x]: 30.0,"))  # line 12
     write(BAD / "missing_joint_field.yaml", robot.replace("{theta: 0.0, d: 295.0, a: 0.0,", "{theta: 0.0, a: 0.0,"))  # joint 4
     # ---- calibration JSON

@@ -212,7 +212,7 @@ def read_table(
                 strings[c][r] = cell
                 continue
             try:
-                v = float(cell)
+                v = parse_number(cell)
             except ValueError:
                 problem = "empty cell" if cell == "" else f"{cell!r} is not a number"
                 if re.fullmatch(r"-?\d+,\d+", cell):
@@ -231,9 +231,21 @@ def read_table(
                  np.array(data_numbers), tuple(missing_lines))
 
 
+#: a decimal number in ASCII (Python's float() also takes "1_000" and non-ASCII digits)
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?:inf|infinity|nan)", re.I)
+
+
+def parse_number(cell: str) -> float:
+    """The number in a CSV cell (surrounding blanks stripped); ValueError if it is not one."""
+    cell = cell.strip()
+    if not _NUMBER.fullmatch(cell):
+        raise ValueError(f"{cell!r} is not a number")
+    return float(cell)
+
+
 def _is_zero(cell: str) -> bool:
     try:
-        return float(cell) == 0.0
+        return parse_number(cell) == 0.0
     except ValueError:
         return False
 

@@ -1,6 +1,7 @@
 """Robot description YAML (FORMATS.md): reading with clear errors, writing.
 
-Only ``yaml.safe_load`` is used: object tags such as ``!!python/object`` are rejected.
+Only a safe loader is used: object tags such as ``!!python/object`` are rejected, and so
+is a key given twice in one mapping (YAML would silently keep the last).
 """
 
 from __future__ import annotations
@@ -22,12 +23,29 @@ _JOINT_KEYS = set(JOINT_FIELDS) | {"min", "max"}
 MAX_BYTES = 4 * 1024 * 1024
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses duplicate keys."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                duplicate = key in seen
+            except TypeError:  # an unhashable key: the base class reports it
+                continue
+            if duplicate:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
 def load_robot(path: str | Path) -> Robot:
     """Read a robot description YAML file (any units) into a :class:`Robot` (mm, rad)."""
     path = Path(path)
     text = read_input_text(path, "a robot YAML file", MAX_BYTES)
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_StrictLoader)
     except yaml.constructor.ConstructorError as exc:
         line = exc.problem_mark.line + 1 if exc.problem_mark else None
         what = "YAML tag not allowed" if "tag" in str(exc.problem) else "invalid YAML"
