@@ -162,12 +162,34 @@ def test_predicted_rms_is_what_identification_reaches():
     assert 0.85 < ratio < 1.15, ratio
 
 
+@pytest.mark.parametrize("criterion", ["D", "task"])
+def test_local_refinement_improves_the_criterion_and_stays_admissible(criterion):
+    """Refined poses leave the pool, improve what the criterion measures, and stay in the
+    limits and the sensible region (TCP above the mounting plane, away from axis 1)."""
+    pool_only = plan_poses(SEED, 30, PlanSettings(n_candidates=2000, criterion=criterion, refine_rounds=0))
+    refined = plan_of(criterion)
+    assert refined.refined > 0 and pool_only.refined == 0
+    setup = setup_of()
+    pool = {tuple(np.round(q, 12)) for q in setup.pool_q}
+    assert sum(tuple(np.round(q, 12)) not in pool for q in refined.q) > 0
+    assert all(tuple(np.round(q, 12)) in pool for q in pool_only.q)
+    if criterion == "D":
+        assert refined.prediction.log_det > pool_only.prediction.log_det
+    else:
+        assert refined.prediction.expected_rms_mm < pool_only.prediction.expected_rms_mm
+    lim = SEED.limits
+    assert np.all((refined.q >= lim[:, 0]) & (refined.q <= lim[:, 1]))
+    tcp = forward_kinematics(SEED.in_base_frame(), refined.q)[:, :3, 3]
+    reach = SEED.reach()
+    assert np.all(tcp[:, 2] > 0.05 * reach) and np.all(np.hypot(tcp[:, 0], tcp[:, 1]) > 0.15 * reach)
+
+
 def test_accuracy_target_gives_the_fewest_poses_that_reach_it():
     target = 0.0125
     plan = plan_poses(SEED, None, SMALL, accuracy_mm=target)
     assert plan.poses_needed == plan.prediction.n
     assert plan.prediction.expected_rms_mm <= target
-    shorter = plan_poses(SEED, plan.poses_needed - 1, PlanSettings(n_candidates=2000, max_sweeps=0))
+    shorter = plan_poses(SEED, plan.poses_needed - 1, PlanSettings(n_candidates=2000, max_sweeps=0, refine_rounds=0))
     assert shorter.prediction.expected_rms_mm > target  # the greedy set one smaller misses it
     with pytest.raises(InputError, match="not reached"):
         plan_poses(SEED, None, SMALL, accuracy_mm=1e-4)

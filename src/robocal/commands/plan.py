@@ -93,7 +93,7 @@ def _comments(plan) -> list[str]:
     pred, rand = plan.prediction, plan.random
     lines = [
         f"planned by robocal {__version__} for {plan.robot}: {pred.n} of {plan.candidates} candidate poses, "
-        f"criterion {plan.criterion}",
+        f"criterion {plan.criterion}; {plan.refined} replaced by nearby admissible poses in the local refinement",
         f"expected validation RMS {pred.expected_rms_mm:.4f} mm at sigma {plan.sigma:g} mm "
         f"(random sets of {pred.n} poses: {rand.mean_mm:.4f} mm mean); "
         f"identifiable rank {pred.identifiable_rank} of {pred.identifiable_parameters}",
@@ -130,7 +130,7 @@ def _print_plan(plan, out) -> None:
 
     con = Console(highlight=False)
     con.print(f"[bold]{plan.robot}[/]: {plan.prediction.n} poses chosen from {plan.candidates} candidates "
-              f"(criterion {plan.criterion}, {plan.seconds:.1f} s)")
+              f"(criterion {plan.criterion}, {plan.refined} of them refined locally, {plan.seconds:.1f} s)")
     for c in plan.constraints:
         con.print(f"  constraint: {c}")
     _print_prediction(con, plan.prediction, plan.random, plan.sigma, plan.evaluated_on)
@@ -198,12 +198,14 @@ def register(cli) -> None:
                   help="Largest set size of the accuracy-vs-N curve [2 N].")
     @click.option("--random-sets", default=50, show_default=True, type=click.IntRange(1),
                   help="Random sets of the same size predicted for comparison.")
+    @click.option("--refine-rounds", default=4, show_default=True, type=click.IntRange(0),
+                  help="Rounds of local refinement of the chosen poses beyond the candidate pool (0: pool poses only).")
     @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the candidate pool.")
     @click.option("--force", is_flag=True, help="Overwrite an existing output file.")
     @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of tables.")
     def plan(robot_spec, n, out_path, evaluate_path, criterion, task_path, n_candidates, box, tracker,
              max_incidence, min_distance, max_distance, collision, link_radius, sigma, accuracy, curve_to,
-             random_sets, seed, force, as_json):
+             random_sets, refine_rounds, seed, force, as_json):
         """Choose the poses to measure and predict the accuracy before measuring.
 
         Picks N joint configurations from a random candidate pool (joint limits, optional
@@ -235,7 +237,7 @@ def register(cli) -> None:
         from robocal.plan import PlanSettings, evaluate_poses, plan_poses
 
         settings = PlanSettings(n_candidates=n_candidates, criterion=crit, sigma=sigma, constraints=constraints,
-                                random_sets=random_sets, seed=seed)
+                                random_sets=random_sets, seed=seed, refine_rounds=refine_rounds)
         if evaluate_path is not None:
             q, lines = _read_poses(evaluate_path, robot)
             result = evaluate_poses(robot, q, settings, task_q, task_path, evaluate_path)

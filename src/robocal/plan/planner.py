@@ -26,7 +26,7 @@ from robocal.identify.identifiability import analyse_identifiability
 from robocal.identify.uncertainty import noise_floor_rms
 from robocal.model.robot import Robot
 from robocal.plan.candidates import RANK_TOLERANCE, DesignModel, candidate_pool, design_model
-from robocal.plan.constraints import Constraints, violations
+from robocal.plan.constraints import Constraints, admissible, violations
 from robocal.plan.criteria import (
     CRITERIA,
     criterion_value,
@@ -36,7 +36,9 @@ from robocal.plan.criteria import (
     mean_information,
 )
 from robocal.plan.ordering import path_length, visiting_order
+from robocal.plan.refinement import Refinement, refine_poses
 from robocal.plan.selection import exchange_refinement, greedy_selection
+from robocal.simulate.virtual_robot import sampling_box, sensible_configurations
 
 #: the accuracy target is searched for up to this many poses
 MAX_POSES_FOR_ACCURACY = 500
@@ -58,6 +60,8 @@ class PlanSettings:
     random_sets : random sets of the same size drawn for comparison
     seed : seed of the pool and of the random sets
     max_sweeps : exchange sweeps after the greedy pass (0: greedy only)
+    refine_rounds : rounds of local refinement around the chosen poses, beyond the pool
+        (0: the chosen poses are pool members)
     """
 
     n_candidates: int = 10_000
@@ -67,6 +71,7 @@ class PlanSettings:
     random_sets: int = 50
     seed: int = 0
     max_sweeps: int = 6
+    refine_rounds: int = 4
 
 
 @dataclass(frozen=True)
@@ -143,6 +148,7 @@ class Plan:
     accuracy_mm, poses_needed : the accuracy target and the smallest planned (greedy) set
         that reaches it (None if not asked or not reached)
     sweeps, swaps : exchange refinement
+    refined : chosen poses replaced by nearby admissible ones in the local refinement
     seconds : planning time
     """
 
@@ -163,6 +169,7 @@ class Plan:
     poses_needed: int | None
     sweeps: int
     swaps: int
+    refined: int
     seconds: float
 
     def summary(self) -> dict:
@@ -184,6 +191,7 @@ class Plan:
             "poses_needed": self.poses_needed,
             "path_length_deg": math.degrees(self.path_length),
             "exchange": {"sweeps": self.sweeps, "swaps": self.swaps},
+            "refined": self.refined,
             "seconds": self.seconds,
         }
 
@@ -250,6 +258,7 @@ class _Setup:
     """The shared ground of planning and evaluating: model, pool, scaled Jacobians, weight."""
 
     model: DesignModel
+    constraints: Constraints
     pool_q: np.ndarray
     sampled: int
     jac: np.ndarray  # (M, 3, P) column-scaled Jacobians of the pool
@@ -282,7 +291,20 @@ def _setup(robot: Robot, settings: PlanSettings, task_q: np.ndarray | None, task
     else:
         weight = mean_information(jac)
         evaluation_q, where = pool.q, f"the {len(pool)} candidate poses (the admissible workspace)"
-    return _Setup(model, pool.q, pool.sampled, jac, scale, weight, evaluation_q, where)
+    return _Setup(model, settings.constraints, pool.q, pool.sampled, jac, scale, weight, evaluation_q, where)
+
+
+def _refine(setup: _Setup, chosen: np.ndarray, criterion: str, weight, rounds: int, seed: int, progress) -> Refinement:
+    """Local refinement of the chosen pool poses (admissible as the pool's are)."""
+    robot = setup.model.robot
+
+    def admissible_here(q):
+        ok = sensible_configurations(robot, q)
+        return ok & admissible(robot, q, setup.constraints) if setup.constraints.any else ok
+
+    return refine_poses(setup.pool_q[chosen], setup.jac[chosen], lambda q: setup.model.jacobian(q) / setup.scale,
+                        admissible_here, sampling_box(robot), criterion, weight, np.random.default_rng([seed, 2]),
+                        rounds, progress)
 
 
 def _predict(setup: _Setup, q: np.ndarray, sigma: float) -> Prediction:
@@ -415,7 +437,7 @@ def plan_poses(
         stop = lambda k, info: k >= curve_size and reached(k, info)  # noqa: E731
     greedy_to = min(greedy_to, len(setup.pool_q))
     if on_total:
-        on_total(greedy_to + settings.max_sweeps * (n or p))
+        on_total(greedy_to + settings.max_sweeps * (n or p) + settings.refine_rounds)
     order = greedy_selection(setup.jac, greedy_to, settings.criterion, crit_weight, progress, stop)
     if progress and len(order) < greedy_to:
         progress(greedy_to - len(order))
@@ -439,12 +461,15 @@ def plan_poses(
         # exchange serves the criterion, not the target: keep the greedy set if only it reaches the target
         if expected_rms(information_matrix(setup.jac[chosen]), setup.weight, sigma) > accuracy_mm:
             chosen = order[:n]
-    q = setup.pool_q[chosen]
-    q = q[visiting_order(q, setup.model.robot.limits)]
+    refined = _refine(setup, chosen, settings.criterion, crit_weight, settings.refine_rounds, settings.seed, progress)
+    if accuracy_mm is not None and poses_needed == n and \
+            expected_rms(information_matrix(refined.jac), setup.weight, sigma) > accuracy_mm:
+        refined = Refinement(setup.pool_q[chosen], setup.jac[chosen], 0, 0)
+    q = refined.q[visiting_order(refined.q, setup.model.robot.limits)]
     rng = np.random.default_rng([settings.seed, 1])
     prediction = _predict(setup, q, sigma)
     baseline = _random_baseline(setup, n, settings.random_sets, sigma, rng)
-    chosen_rms = expected_rms(information_matrix(setup.jac[chosen]), setup.weight, sigma)
+    chosen_rms = expected_rms(information_matrix(refined.jac), setup.weight, sigma)
     curve = _curve(setup, order, n, chosen_rms, sigma, rng)
     value = criterion_value(information_matrix(setup.model.jacobian(q) / setup.scale), settings.criterion,
                             crit_weight, len(q))
@@ -466,6 +491,7 @@ def plan_poses(
         poses_needed=poses_needed,
         sweeps=sweeps,
         swaps=swaps,
+        refined=refined.swaps,
         seconds=time.perf_counter() - start,
     )
 

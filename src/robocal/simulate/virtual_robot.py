@@ -116,34 +116,47 @@ def random_world_frame(rng: np.random.Generator, distance: float) -> tuple[float
     return tuple(float(v) for v in (*(direction * distance), *matrix_to_euler(rot)))
 
 
-def random_configurations(robot: Robot, n: int, rng: np.random.Generator, margin: float = 0.05) -> np.ndarray:
-    """``n`` joint configurations (rad) within the limits that keep the arm sensible.
-
-    Uniform in the limits (less ``margin`` of each range, and at most one turn), keeping
-    those whose TCP is above the mounting plane and away from the first axis: a cheap
-    stand-in for collision checking.
-    """
+def sampling_box(robot: Robot, margin: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper joint values ``(n,)`` rad that random configurations are drawn in:
+    the limits less ``margin`` of each range, and at most one turn."""
     lim = robot.limits.copy()
     lim[:, 0] = np.maximum(lim[:, 0], -math.pi)
     lim[:, 1] = np.minimum(lim[:, 1], math.pi)
     span = lim[:, 1] - lim[:, 0]
-    lo, hi = lim[:, 0] + margin * span, lim[:, 1] - margin * span
+    return lim[:, 0] + margin * span, lim[:, 1] - margin * span
+
+
+def sensible_configurations(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: configurations ``q`` (N, n) rad whose TCP is above the mounting plane
+    and away from the first axis, a cheap stand-in for collision checking.
+
+    A robot that never lifts its TCP above the mounting plane (a planar arm, one hung
+    upside down) gets no such filter: any configuration is sensible for it.
+    """
     local = robot.in_base_frame()
     reach = robot.reach()
 
-    def sensible(q):
-        p = tcp_positions(local, q)
+    def above(qq):
+        p = tcp_positions(local, qq)
         return (p[:, 2] > 0.05 * reach) & (np.hypot(p[:, 0], p[:, 1]) > 0.15 * reach)
 
-    # a robot that never lifts its TCP above the mounting plane (a planar arm, one hung
-    # upside down) gets no such filter: any configuration in the limits is fine for it
-    probe = np.random.default_rng(0).uniform(lo, hi, size=(256, robot.n_joints))  # leaves ``rng`` untouched
-    if not sensible(probe).any():
-        return rng.uniform(lo, hi, size=(n, robot.n_joints))
+    lo, hi = sampling_box(robot)
+    probe = np.random.default_rng(0).uniform(lo, hi, size=(256, robot.n_joints))
+    if not above(probe).any():
+        return np.ones(len(q), bool)
+    return above(np.atleast_2d(q))
+
+
+def random_configurations(robot: Robot, n: int, rng: np.random.Generator, margin: float = 0.05) -> np.ndarray:
+    """``n`` joint configurations (rad) within the limits that keep the arm sensible.
+
+    Uniform in :func:`sampling_box`, keeping the :func:`sensible_configurations`.
+    """
+    lo, hi = sampling_box(robot, margin)
     out = np.zeros((0, robot.n_joints))
     for _ in range(200):
         q = rng.uniform(lo, hi, size=(max(4 * n, 64), robot.n_joints))
-        out = np.vstack([out, q[sensible(q)]])
+        out = np.vstack([out, q[sensible_configurations(robot, q)]])
         if len(out) >= n:
             return out[:n]
     raise InputError(f"{robot.name}: could not find {n} configurations with the TCP above the mounting plane "
