@@ -331,7 +331,7 @@ def test_cli_plan_and_evaluate_with_a_tracker(tmp_path):
     summary = json.loads(res.stdout)
     assert summary["n"] == 30 and summary["identifiable_rank"] == 27
     assert 0 < summary["expected_rms_mm"] < summary["random_expected_rms_mm"]
-    assert summary["curve"] and summary["criterion"] == "D"
+    assert summary["curve"] and summary["criterion"] == "D" and summary["refined"] > 0
     comments, header, q_deg = read_joints_file(out)
     assert comments[0] == "# units: mm, deg"
     assert any("expected validation RMS" in c and f"{summary['expected_rms_mm']:.4f}" in c for c in comments)
@@ -340,6 +340,12 @@ def test_cli_plan_and_evaluate_with_a_tracker(tmp_path):
     assert np.all(sight[:, 0] <= 35.0 + 1e-6) and np.all((sight[:, 1] >= 900.0) & (sight[:, 1] <= 2600.0))
     # the written order is the short one
     assert path_length(np.deg2rad(q_deg)) == pytest.approx(math.radians(summary["path_length_deg"]), rel=1e-6)
+    # without the local refinement: pool poses only, and a smaller determinant
+    res = run_robocal("plan", "--robot", "seed-abb-6r", "--n", 30, "--out", tmp_path / "pool.csv", "--candidates",
+                      2000, "--tracker", "1800,300,900", "--max-incidence", 35, "--min-distance", 900,
+                      "--max-distance", 2600, "--refine-rounds", 0, "--json", cwd=tmp_path)
+    pool_only = json.loads(res.stdout)
+    assert pool_only["refined"] == 0 and pool_only["log_det"] < summary["log_det"]
 
     res = run_robocal("plan", "--robot", "seed-abb-6r", "--evaluate", out, "--candidates", 2000, "--json",
                       "--tracker", "1800,300,900", "--max-incidence", 35, "--min-distance", 900,
@@ -388,6 +394,7 @@ BAD = [
     (["--n", "30", "--tracker", "0,0,400", "--max-incidence", "1", "--min-distance", "5000"], {},
      "satisfy the constraints"),
     (["--n", "30", "--robot-typo"], {}, "No such option"),
+    (["--n", "30", "--refine-rounds", "-1"], {}, "--refine-rounds"),
 ]
 
 
