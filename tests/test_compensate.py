@@ -166,12 +166,49 @@ def test_failed_rows_say_why():
     comp = compensate_poses(tight, nominal, targets, flags=configuration_flags(nominal, q))
     assert comp.status[0] == "ok"
     assert comp.status[1].startswith("unreachable: the calibrated robot gets no closer than")
-    assert comp.status[2] == "near the wrist singularity"
+    assert comp.status[2].startswith("near the wrist singularity: the correction swings q")
     assert comp.status[3].startswith("outside the joint limits: q6 = 60.0")
     assert all("," not in s for s in comp.status)  # they go into CSV cells
     relaxed = compensate_poses(tight, nominal, targets[2:3], flags=configuration_flags(nominal, q[2:3]),
                                check_singularity=False)
     assert relaxed.ok[0]
+
+
+def home_pose_case():
+    """A calibration whose wrist needs no tilt, and two home poses with q5 = 0."""
+    nominal = load_preset("seed-abb-6r")
+    truth = replace(nominal, a=tuple(np.array(nominal.a) + 0.2), theta=tuple(np.array(nominal.theta) + 1e-3))
+    home = np.deg2rad([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0], [10.0, 20.0, 30.0, 0.0, 0.0, 0.0]])
+    return nominal, truth, exact_calibration(nominal, truth), home
+
+
+def test_home_poses_on_the_wrist_singularity_are_compensated():
+    """q5 = 0 (a usual home pose) is exactly singular; the correction there is small, so the
+    row is kept and the real TCP reaches the nominal intent."""
+    nominal, truth, cal, home = home_pose_case()
+    assert all("wrist" in s for s in singularities(nominal, home, math.radians(1.0)))
+    comp = compensate_calibration_joints(cal, home)
+    assert comp.ok.all(), comp.status
+    assert np.all(np.abs(comp.q - home) < math.radians(0.5))
+    intended = forward_kinematics(nominal.in_base_frame(), home)
+    reached = forward_kinematics(truth.in_base_frame(), comp.q)
+    assert np.abs(reached[:, :3, 3] - intended[:, :3, 3]).max() < 1e-5
+    # and as Cartesian targets in the world frame
+    comp = compensate_calibration_targets(cal, forward_kinematics(nominal, home), "world", q_seed=home)
+    assert comp.ok.all(), comp.status
+
+
+def test_cli_keeps_singular_rows_with_small_corrections_and_says_so(tmp_path):
+    _, _, cal, home = home_pose_case()
+    (tmp_path / "cal.json").write_text(cal.to_json())
+    (tmp_path / "home.csv").write_text("# units: mm, deg\nq1,q2,q3,q4,q5,q6\n"
+                                       + "".join(",".join(f"{v:g}" for v in row) + "\n" for row in np.rad2deg(home)))
+    res = run_robocal("compensate", "--calibration", "cal.json", "--joints", "home.csv", "--out", "j.csv", "--json",
+                      cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout)
+    assert summary["ok"] == 2
+    assert any("2 rows within 1 deg of a singularity kept" in n for n in summary["notes"])
 
 
 def test_targets_csv(tmp_path):

@@ -165,7 +165,23 @@ def _correction_deg(q, q_nominal):
     """Joint corrections (deg), turns of 360 deg not counted."""
     import numpy as np
 
-    return np.rad2deg(np.abs(np.angle(np.exp(1j * (q - q_nominal)))))
+    from robocal.compensate.core import joint_corrections
+
+    return np.rad2deg(joint_corrections(q, q_nominal))
+
+
+def _singular_note(near, ok, unit: str, margin) -> list[str]:
+    """A note on kept rows near a singularity (their corrections are small)."""
+    import numpy as np
+
+    from robocal.compensate.core import SINGULAR_CORRECTION_LIMIT
+
+    kept = int(np.sum(np.asarray(near, bool) & ok))
+    if not kept:
+        return []
+    return [f"{kept} {unit}{'s' if kept > 1 else ''} within {np.rad2deg(margin):g} deg of a singularity kept: "
+            f"{'their corrections move' if kept > 1 else 'its correction moves'} no joint more than "
+            f"{np.rad2deg(SINGULAR_CORRECTION_LIMIT):g} deg"]
 
 
 def _read_seed(seed_path, n_joints: int, rows: int | None):
@@ -234,6 +250,7 @@ def _rows(cal, targets_path, joints_path, frame, out_path, cartesian_path, seed_
         written.append(str(cartesian_path))
     ok = comp.ok
     corr = _correction_deg(comp.q, comp.q_nominal)
+    notes += _singular_note(comp.report.singularity != "", ok, "row", margin) if check else []
     return {
         "mode": mode,
         "input": str(source),
@@ -290,7 +307,7 @@ def _program(cal, program_path, out_path, seed_path, dialect, margin, check, kee
         "model_residual_max_mm": float(result.position_error[ok].max()) if ok.any() else None,
         "joint_correction_max_deg": float(corr[ok].max()) if ok.any() else None,
         "outputs": [str(out_path)],
-        "notes": [],
+        "notes": _singular_note(result.near_singularity, ok, "target", margin) if check else [],
     }
 
 

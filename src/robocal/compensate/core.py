@@ -29,6 +29,10 @@ from robocal.model.robot import Robot
 #: a row whose model residual is above this is unreachable rather than slow to converge, mm
 UNREACHABLE_MM = 1e-3
 
+#: a row near a singularity is kept when its correction moves no joint more than this (rad):
+#: the danger there is a large joint swing, and a correction this small makes none
+SINGULAR_CORRECTION_LIMIT = np.deg2rad(0.5)
+
 FRAMES = ("world", "base")
 
 
@@ -83,9 +87,21 @@ class Compensation:
         return len(self.q)
 
 
-def row_status(robot: Robot, q: np.ndarray, report: IKReport, check_singularity: bool = True) -> np.ndarray:
-    """One message per row: ``"ok"``, or unreachable / outside the joint limits / near a singularity."""
+def joint_corrections(q: np.ndarray, q_reference: np.ndarray) -> np.ndarray:
+    """``|q - q_reference|`` ``(N, n)`` rad, whole turns not counted."""
+    return np.abs(np.angle(np.exp(1j * (np.asarray(q) - np.asarray(q_reference)))))
+
+
+def row_status(robot: Robot, q: np.ndarray, report: IKReport, check_singularity: bool = True,
+               q_reference: np.ndarray | None = None) -> np.ndarray:
+    """One message per row: ``"ok"``, or unreachable / outside the joint limits / near a singularity.
+
+    With ``q_reference`` (the nominal joints of each row), a row near a singularity whose
+    correction moves no joint more than :data:`SINGULAR_CORRECTION_LIMIT` is ``"ok"``: a
+    home pose with q5 = 0 is compensated, a correction that swings the wrist is not.
+    """
     out = np.full(len(q), "ok", dtype=object)
+    swing = None if q_reference is None else joint_corrections(q, q_reference)
     deg = np.rad2deg
     for k in np.flatnonzero(~report.ok | (report.singularity != "")):
         near = f" (near the {report.singularity[k]} singularity)" if report.singularity[k] else ""
@@ -100,13 +116,19 @@ def row_status(robot: Robot, q: np.ndarray, report: IKReport, check_singularity:
             lo, hi = deg(robot.q_min[j]), deg(robot.q_max[j])
             out[k] = f"outside the joint limits: q{j + 1} = {deg(q[k, j]):.3f} deg (limits {lo:.6g} to {hi:.6g} deg){near}"
         elif check_singularity:
-            out[k] = f"near the {report.singularity[k]} singularity"
+            if swing is None:
+                out[k] = f"near the {report.singularity[k]} singularity"
+            elif swing[k].max() > SINGULAR_CORRECTION_LIMIT:
+                j = int(np.argmax(swing[k]))
+                out[k] = (f"near the {report.singularity[k]} singularity: the correction swings q{j + 1} by "
+                          f"{deg(swing[k, j]):.3g} deg")
     return out
 
 
 def _finish(identified: Robot, nominal: Robot, q, q_nominal, report, check_singularity) -> Compensation:
     cartesian = forward_kinematics(controller_model(nominal), q)
-    return Compensation(q, q_nominal, cartesian, report, row_status(identified, q, report, check_singularity))
+    return Compensation(q, q_nominal, cartesian, report,
+                        row_status(identified, q, report, check_singularity, q_nominal))
 
 
 def compensate_poses(

@@ -185,7 +185,8 @@ class ProgramCompensation:
     ``q_nominal`` are the nominal joints (given, or the chosen nominal branch), ``q`` the
     compensated joints, ``cartesian`` the corrected TCP poses (base frame, nominal model),
     ``status`` ``"ok"`` or the problem; ``data`` the new program bytes (failed targets
-    are left as they were).
+    are left as they were); ``near_singularity`` marks targets within the margin of a
+    singularity (kept when their correction is small).
     """
 
     program: Program
@@ -195,6 +196,7 @@ class ProgramCompensation:
     status: np.ndarray
     position_error: np.ndarray
     data: bytes
+    near_singularity: np.ndarray | None = None
 
     @property
     def ok(self) -> np.ndarray:
@@ -289,7 +291,7 @@ def compensate_program(
                                    np.zeros(0), program.text.encode("utf-8", errors="surrogateescape"))
     q, report = accurate_ik(local, intended, q_nominal, margin=margin)
     cartesian = forward_kinematics(controller, q)
-    status = row_status(local, q, report, check_singularity)
+    status = row_status(local, q, report, check_singularity, q_nominal)
     module = _dialects()[program.dialect]
     replacements = {}
     for k, target in enumerate(targets):
@@ -298,4 +300,5 @@ def compensate_program(
         new_value = q[k] if target.kind == "joints" else cartesian[k]
         replacements[k] = module.format_target(program, target, new_value, q_nominal[k], q[k])
     data = render_program(program, replacements)
-    return ProgramCompensation(program, q_nominal, q, cartesian, status, report.position_error, data)
+    return ProgramCompensation(program, q_nominal, q, cartesian, status, report.position_error, data,
+                               report.singularity != "")
