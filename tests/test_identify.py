@@ -118,6 +118,25 @@ def test_several_targets_each_get_an_offset():
     assert v["after"]["rms"] < 0.05 < v["before"]["rms"]
 
 
+def test_before_does_not_charge_the_nominal_robot_for_unknown_target_offsets():
+    """SMR offsets the YAML does not give are fixtures, not robot errors: "before" fits them
+    with the world frame (else it would be the offsets' size, ~200 mm)."""
+    truth_targets = SEED.with_targets(["1", "2"]).with_parameters(
+        {"target.1.z": 120.0, "target.2.x": 70.0, "target.2.y": 90.0, "target.2.z": 220.0}
+    )
+    sim = simulate(truth_targets, SimulationSettings(n_calibration=40, n_validation=20, seed=7))
+    cal = identify(SEED, sim.calibration)  # the YAML knows nothing of the targets
+    before, after = cal.residuals["before"], cal.residuals["after"]
+    assert "target offsets" in before["description"]
+    v = validate(cal, sim.validation)
+    single = simulate(SEED, SimulationSettings(n_calibration=40, n_validation=20, seed=7))
+    single_before = identify(SEED, single.calibration).residuals["before"]["rms"]
+    # the same size of hidden errors as a one-target robot shows, and far above the calibrated one
+    for b in (before["rms"], v["before"]["rms"]):
+        assert 0.2 * single_before < b < 5.0 * single_before and b < 10.0
+    assert after["rms"] < 0.05 and v["after"]["rms"] < 0.1
+
+
 def test_fixed_parameters_stay_nominal():
     sim = simulate(SEED, SimulationSettings(n_calibration=60, n_validation=2, seed=8))
     cal = identify(SEED, sim.calibration, fix=("a2", "tool.z"))

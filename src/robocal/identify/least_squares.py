@@ -180,6 +180,35 @@ def candidate_parameters(robot: Robot, full_pose: bool, has_targets: bool) -> tu
     return names, reasons
 
 
+def _baseline_residual(problem: _Problem, work: Robot, max_evaluations: int) -> np.ndarray:
+    """Residuals of the nominal geometry with only the world frame and target offsets fitted.
+
+    With several SMR targets their offsets are fixtures, not robot errors: the nominal
+    model's "before" must not charge it for offsets the YAML does not give.
+    """
+    col = {nm: k for k, nm in enumerate(work.parameter_names())}
+    names = [c for c in problem.names if c.startswith(("base.", "target."))]
+    fixtures = _Problem(work, problem.q, problem.xyz, problem.target_index, problem.r_meas, problem.weight, names,
+                        payload=problem.payload)
+    x0 = np.array([work.parameter_vector()[col[c]] for c in names])
+    return _solve(fixtures, x0, "linear", 1.0, max_evaluations).fun
+
+
+def nominal_baseline(robot: Robot, meas: Measurements, max_evaluations: int = 200) -> np.ndarray:
+    """Position errors ``(N, 3)`` mm (model minus measured, world frame axes) of the nominal
+    robot on measurements ``meas``: world frame best fitted (and, with several targets,
+    their offsets), geometry as described."""
+    nominal, target_index = _target_index(robot, meas)
+    reg, _ = register_world_frame(nominal, meas.q, meas.xyz, target_index, meas.path)
+    xyz = (meas.xyz - reg[:3, 3]) @ reg[:3, :3]
+    if target_index is None:
+        return (tcp_positions(nominal.in_base_frame(), meas.q) - xyz) @ reg[:3, :3].T
+    work = working_model(nominal, ())
+    names = [n for n in work.parameter_names() if n.startswith(("base.", "target."))]
+    problem = _Problem(work, meas.q, xyz, target_index, None, 1.0, names, full_pose=False, payload=meas.payload)
+    return _baseline_residual(problem, work, max_evaluations)[: 3 * len(meas)].reshape(-1, 3) @ reg[:3, :3].T
+
+
 def _target_index(robot: Robot, meas: Measurements) -> tuple[Robot, np.ndarray | None]:
     if meas.target is None:
         return replace(robot, targets=()), None
@@ -518,11 +547,14 @@ def identify(
         )
 
     n_rows = len(meas)
+    if target_index is not None:
+        r0 = _baseline_residual(problem, work, max_evaluations)
     before = r0[: 3 * n_rows].reshape(-1, 3)
     after_all = problem.residual(result.x)
     after = after_all[: 3 * n_rows].reshape(-1, 3)
     residuals = {"before": error_statistics(before), "after": error_statistics(after[inliers])}
-    residuals["before"]["description"] = "nominal model, best-fit world frame"
+    residuals["before"]["description"] = ("nominal model, best-fit world frame" if target_index is None
+                                          else "nominal model, best-fit world frame and target offsets")
     residuals["after"]["description"] = "calibrated model"
     if full:
         to_deg = 180.0 / math.pi / weight

@@ -7,8 +7,7 @@ import numpy as np
 
 from robocal.calibration import Calibration, predict_with_payload
 from robocal.errors import InputError
-from robocal.identify.registration import register_world_frame
-from robocal.kinematics.forward import tcp_positions
+from robocal.identify.least_squares import nominal_baseline
 from robocal.measure.measurements import Measurements
 from robocal.report.stats import error_statistics
 
@@ -34,17 +33,14 @@ def validate(calibration: Calibration, meas: Measurements) -> dict:
                 meas.path,
             )
         index = np.array([robot.target_ids.index(str(t)) for t in meas.target])
-        nominal = calibration.nominal.with_targets(robot.target_ids)
     else:
-        index, nominal = None, calibration.nominal
+        index = None
     if len(meas) < 3:
         raise InputError("validation needs at least 3 poses", meas.path)
     predicted = predict_with_payload(calibration.robot, meas.q, index, meas.payload)
-    reg, _ = register_world_frame(nominal, meas.q, meas.xyz, index, meas.path)
-    local = nominal.in_base_frame()
-    before_xyz = tcp_positions(local, meas.q, index) @ reg[:3, :3].T + reg[:3, 3]
-    before = error_statistics(before_xyz - meas.xyz)
-    before["description"] = "nominal model, world frame best-fit to these poses"
+    before = error_statistics(nominal_baseline(calibration.nominal, meas))
+    before["description"] = ("nominal model, world frame best-fit to these poses" if index is None
+                             else "nominal model, world frame and target offsets best-fit to these poses")
     out = error_statistics(predicted - meas.xyz)
     out["description"] = "calibrated model"
     return {"file": meas.path, "sha256": meas.sha256, "rows": len(meas), "before": before, "after": out}
