@@ -132,8 +132,10 @@ def accuracy(robot_name: str, constraints: Constraints, seeds: int, repeats: int
     ok = True
     mean_random = float(np.mean(achieved["random"]))
     bound = design_bound(robot, constraints, N_POSES, 1000)
+    ceiling = 1 - bound / np.mean(predicted["random"])
     print(f"best possible (certified lower bound for any {N_POSES} poses of a 40,000-pose pool): {bound:.5f} mm, "
-          f"{100 * (1 - bound / np.mean(predicted['random'])):.1f} % below the random sets' expected RMS")
+          f"{100 * ceiling:.1f} % below the random sets' expected RMS"
+          + ("" if ceiling >= 0.20 else ": the 20 % figure is out of reach of any planner here"))
     for c in criteria:
         mean = float(np.mean(achieved[c]))
         gain = 1.0 - mean / mean_random
