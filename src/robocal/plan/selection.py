@@ -72,11 +72,28 @@ def _projections(jac: np.ndarray, inverse: np.ndarray) -> tuple[np.ndarray, np.n
     return b, s
 
 
+def _trace_of_inverse_times(a: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``trace(a^-1 t)`` ``(M,)`` of stacked symmetric 3 x 3 matrices, by the adjugate
+    (several times faster than a batched solve of such small systems)."""
+    c00 = a[:, 1, 1] * a[:, 2, 2] - a[:, 1, 2] ** 2
+    c11 = a[:, 0, 0] * a[:, 2, 2] - a[:, 0, 2] ** 2
+    c22 = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] ** 2
+    c01 = a[:, 0, 2] * a[:, 1, 2] - a[:, 0, 1] * a[:, 2, 2]
+    c02 = a[:, 0, 1] * a[:, 1, 2] - a[:, 0, 2] * a[:, 1, 1]
+    c12 = a[:, 0, 1] * a[:, 0, 2] - a[:, 0, 0] * a[:, 1, 2]
+    det = a[:, 0, 0] * c00 + a[:, 0, 1] * c01 + a[:, 0, 2] * c02
+    sym = 0.5 * (t + t.transpose(0, 2, 1))  # the adjugate is symmetric: only t's symmetric part counts
+    return (c00 * sym[:, 0, 0] + c11 * sym[:, 1, 1] + c22 * sym[:, 2, 2]
+            + 2.0 * (c01 * sym[:, 0, 1] + c02 * sym[:, 0, 2] + c12 * sym[:, 1, 2])) / det
+
+
 def _trace_decrease(b: np.ndarray, eye_s: np.ndarray, weight: np.ndarray | None) -> np.ndarray:
     """``trace((I + S_j)^-1 B_j W B_j^T)`` ``(M,)``; ``W = I`` when ``weight`` is None."""
     m, rows, p = b.shape
     bw = b if weight is None else (b.reshape(-1, p) @ weight).reshape(m, rows, p)
     t = np.matmul(bw, b.transpose(0, 2, 1))
+    if rows == 3:
+        return _trace_of_inverse_times(eye_s, t)
     return np.einsum("nii->n", np.linalg.solve(eye_s, t))
 
 
