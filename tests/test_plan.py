@@ -7,6 +7,7 @@ import math
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -28,8 +29,9 @@ from robocal.plan import (
     expected_rms,
     information_matrix,
     plan_poses,
+    violations,
 )
-from robocal.plan.capsules import arm_points, checked_pairs, segment_distances, self_collision
+from robocal.plan.capsules import arm_points, beam_blocked, checked_pairs, segment_distances, self_collision
 from robocal.plan.criteria import criterion_value, log_det, mean_information
 from robocal.plan.ordering import _nearest_neighbour, joint_distances, path_length, visiting_order
 from robocal.plan.planner import _setup
@@ -275,6 +277,45 @@ def test_capsule_guard_is_never_violated_and_does_flag_collisions():
     assert np.all(flagged[brute])  # everything brute force sees, the guard sees
 
 
+def brute_force_beam(robot, q, tracker, radius):
+    """Closest approach (mm) of dense beam points (tracker to one radius short of the SMR) to
+    dense points of the link segments up to the flange."""
+    points = arm_points(robot, q)
+    tracker = np.asarray(tracker, float)
+    t = np.linspace(0, 1, 400)[:, None]
+    s = np.linspace(0, 1, 80)[:, None]
+    out = np.zeros(len(q))
+    for n in range(len(q)):
+        sight = points[n, -1] - tracker
+        beam = tracker + t * sight * (1 - radius / np.linalg.norm(sight))
+        links = np.concatenate([points[n, k] + s * (points[n, k + 1] - points[n, k]) for k in range(len(points[n]) - 2)])
+        out[n] = np.min(np.linalg.norm(beam[:, None] - links[None], axis=-1))
+    return out
+
+
+def test_beam_blocking_agrees_with_brute_force():
+    q = np.random.default_rng(3).uniform(SEED.limits[:, 0], SEED.limits[:, 1], (120, 6))
+    tracker = (-1500.0, 200.0, 600.0)
+    flagged = beam_blocked(SEED, q, tracker, 50.0)
+    closest = brute_force_beam(SEED, q, tracker, 50.0)
+    assert 10 < flagged.sum() < 110  # both kinds occur
+    assert np.all(flagged[closest < 50.0 - 3.0])  # every clear hit is flagged
+    assert np.all(closest[flagged] < 50.0 + 3.0)  # and nothing clearly free is
+
+
+def test_planned_poses_keep_the_line_of_sight():
+    sight = TrackerSight((-800.0, 0.0, 300.0), math.radians(90.0), 500.0, math.inf, 50.0)
+    plan = plan_of("D", 30, Constraints(tracker=sight))
+    assert np.all(brute_force_beam(SEED, plan.q, sight.position, 50.0) >= 50.0 - 3.0)
+    assert not violations(SEED, plan.q, Constraints(tracker=sight))["beam blocked by the arm"].any()
+    # the constraint binds: poses the other tracker checks accept do get blocked
+    q = np.random.default_rng(4).uniform(SEED.limits[:, 0], SEED.limits[:, 1], (3000, 6))
+    seen = q[admissible(SEED, q, Constraints(tracker=replace(sight, line_of_sight=None)))]
+    blocked = seen[beam_blocked(SEED, seen, sight.position, 50.0)]
+    assert len(blocked) >= 5
+    assert np.all(brute_force_beam(SEED, blocked[:5], sight.position, 50.0) < 50.0 + 3.0)
+
+
 segment = st.lists(st.floats(-100, 100), min_size=3, max_size=3)
 
 
@@ -360,9 +401,10 @@ def test_cli_plan_and_evaluate_with_a_tracker(tmp_path):
     res = run_robocal("plan", "--robot", "seed-abb-6r", "--n", 30, "--out", out, "--candidates", 2000, cwd=tmp_path)
     assert res.returncode == 2 and "exists already" in res.stderr
     res = run_robocal("plan", "--robot", "seed-abb-6r", "--n", 30, "--out", out, "--candidates", 2000, "--force",
-                      "--collision", "--accuracy", 0.0125, cwd=tmp_path)
+                      "--collision", "--accuracy", 0.0125, "--tracker", "1800,300,900", "--line-of-sight", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert "expected validation RMS" in res.stdout and "poses needed for 0.0125 mm" in res.stdout
+    assert "beam clear of 50 mm link capsules" in res.stdout
     assert res.stderr == ""
 
 
@@ -385,6 +427,8 @@ BAD = [
     (["--n", "30", "--box", "0,0,0,1,1"], {}, "--box: expected"),
     (["--n", "30", "--box", "500,0,0,100,1,1"], {}, "every minimum must be below"),
     (["--n", "30", "--max-incidence", "20"], {}, "--max-incidence needs --tracker"),
+    (["--n", "30", "--line-of-sight"], {}, "--line-of-sight needs --tracker"),
+    (["--n", "30", "--link-radius", "40"], {}, "--link-radius needs --collision or --line-of-sight"),
     (["--n", "10"], {}, "at least 27 poses"),
     (["--n", "30", "--task", "task.csv"], {"task.csv": "q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n1,2,abc,4,5,6\n"},
      "task.csv, line 3: column q3: 'abc' is not a number"),

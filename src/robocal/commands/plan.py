@@ -29,7 +29,7 @@ def _floats(text: str | None, count: int, option: str, what: str) -> tuple[float
     return values
 
 
-def _constraints(box, tracker, max_incidence, min_distance, max_distance, collision, link_radius):
+def _constraints(box, tracker, max_incidence, min_distance, max_distance, collision, link_radius, line_of_sight=False):
     from robocal.plan import CapsuleGuard, Constraints, TrackerSight
 
     box_v = _floats(box, 6, "--box", "XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX in mm (robot base frame)")
@@ -38,7 +38,7 @@ def _constraints(box, tracker, max_incidence, min_distance, max_distance, collis
     tracker_v = _floats(tracker, 3, "--tracker", "X,Y,Z in mm (robot base frame)")
     if tracker_v is None:
         for name, value in (("--max-incidence", max_incidence), ("--min-distance", min_distance),
-                            ("--max-distance", max_distance)):
+                            ("--max-distance", max_distance), ("--line-of-sight", line_of_sight or None)):
             if value is not None:
                 raise InputError(f"{name} needs --tracker X,Y,Z (where the tracker stands)")
         sight = None
@@ -47,9 +47,11 @@ def _constraints(box, tracker, max_incidence, min_distance, max_distance, collis
         max_d = math.inf if max_distance is None else max_distance
         if max_d <= min_d:
             raise InputError(f"--max-distance {max_d:g} mm must exceed --min-distance {min_d:g} mm")
-        sight = TrackerSight(tracker_v, math.radians(30.0 if max_incidence is None else max_incidence), min_d, max_d)
-    if link_radius is not None and not collision:
-        raise InputError("--link-radius needs --collision (the capsule self-collision guard)")
+        radius = 50.0 if link_radius is None else link_radius
+        sight = TrackerSight(tracker_v, math.radians(30.0 if max_incidence is None else max_incidence), min_d, max_d,
+                             radius if line_of_sight else None)
+    if link_radius is not None and not (collision or line_of_sight):
+        raise InputError("--link-radius needs --collision or --line-of-sight (the capsule model of the links)")
     capsules = CapsuleGuard(50.0 if link_radius is None else link_radius) if collision else None
     return Constraints(box_v, sight, capsules)
 
@@ -188,8 +190,10 @@ def register(cli) -> None:
     @click.option("--max-distance", type=click.FloatRange(0, min_open=True), default=None,
                   help="Tracker's maximum measuring distance, mm [none].")
     @click.option("--collision", is_flag=True, help="Refuse poses where a capsule model of the links self-collides.")
+    @click.option("--line-of-sight", is_flag=True,
+                  help="Refuse poses where a link (capsule model) blocks the beam from the tracker to the SMR.")
     @click.option("--link-radius", type=click.FloatRange(0, min_open=True), default=None,
-                  help="Capsule radius of the links for --collision, mm [50].")
+                  help="Capsule radius of the links for --collision and --line-of-sight, mm [50].")
     @click.option("--sigma", default=0.015, show_default=True, type=click.FloatRange(0, min_open=True),
                   help="Tracker noise for the predictions, mm per coordinate (1 sigma).")
     @click.option("--accuracy", type=click.FloatRange(0, min_open=True), default=None,
@@ -204,8 +208,8 @@ def register(cli) -> None:
     @click.option("--force", is_flag=True, help="Overwrite an existing output file.")
     @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of tables.")
     def plan(robot_spec, n, out_path, evaluate_path, criterion, task_path, n_candidates, box, tracker,
-             max_incidence, min_distance, max_distance, collision, link_radius, sigma, accuracy, curve_to,
-             random_sets, refine_rounds, seed, force, as_json):
+             max_incidence, min_distance, max_distance, collision, line_of_sight, link_radius, sigma, accuracy,
+             curve_to, random_sets, refine_rounds, seed, force, as_json):
         """Choose the poses to measure and predict the accuracy before measuring.
 
         Picks N joint configurations from a random candidate pool (joint limits, optional
@@ -231,7 +235,8 @@ def register(cli) -> None:
         out = None
         if out_path is not None:
             out = check_output(out_path, force, inputs=(robot_spec, task_path, evaluate_path))
-        constraints = _constraints(box, tracker, max_incidence, min_distance, max_distance, collision, link_radius)
+        constraints = _constraints(box, tracker, max_incidence, min_distance, max_distance, collision, link_radius,
+                                   line_of_sight)
         task_q = _read_poses(task_path, robot)[0] if task_path else None
 
         from robocal.plan import PlanSettings, evaluate_poses, plan_poses

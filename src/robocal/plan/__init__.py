@@ -9,7 +9,7 @@
 * :func:`evaluate_poses` predicts the same for a pose set the user already has.
 """
 
-from robocal.plan.capsules import CapsuleGuard, self_collision
+from robocal.plan.capsules import CapsuleGuard, beam_blocked, self_collision
 from robocal.plan.constraints import Constraints, TrackerSight, admissible, violations
 from robocal.plan.criteria import CRITERIA, criterion_value, expected_rms, information_matrix
 from robocal.plan.planner import (
@@ -35,6 +35,7 @@ __all__ = [
     "RandomBaseline",
     "TrackerSight",
     "admissible",
+    "beam_blocked",
     "criterion_value",
     "evaluate_poses",
     "expected_rms",

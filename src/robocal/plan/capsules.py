@@ -126,6 +126,37 @@ def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nda
     return np.sqrt(np.sum(gap * gap, axis=-1))
 
 
+def beam_blocked(robot: Robot, q: np.ndarray, tracker_position, radius: float) -> np.ndarray:
+    """Which poses put a link capsule in the tracker's line of sight to the SMR.
+
+    The beam runs from the tracker to the SMR (the TCP); the SMR holder (flange to TCP) and
+    the beam's last ``radius`` before the SMR (the SMR's own surroundings) are left out.
+
+    Parameters
+    ----------
+    robot : Robot
+    q : (N, n) array, rad
+    tracker_position : (3,) mm, robot base frame
+    radius : float, mm, of every link capsule
+
+    Returns
+    -------
+    (N,) bool array, True where a link blocks the beam
+    """
+    points = arm_points(robot, q)
+    tracker = np.asarray(tracker_position, dtype=float)
+    tcp = points[:, -1]
+    sight = tcp - tracker
+    length = np.linalg.norm(sight, axis=1, keepdims=True)
+    end = tracker + sight * np.clip(1.0 - radius / np.maximum(length, 1e-12), 0.0, 1.0)
+    links = points[:, :-1]  # segments up to the flange: the holder carries the SMR
+    if links.shape[1] < 2:
+        return np.zeros(len(points), bool)
+    start = np.broadcast_to(tracker, end.shape)
+    dist = segment_distances(start[:, None], end[:, None], links[:, :-1], links[:, 1:])
+    return (dist < radius).any(axis=1) & (length[:, 0] > radius)
+
+
 def self_collision(robot: Robot, q: np.ndarray, guard: CapsuleGuard) -> np.ndarray:
     """Which poses make the capsule model collide with itself or the mounting plane.
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from robocal.kinematics.forward import forward_kinematics
 from robocal.model.robot import Robot
-from robocal.plan.capsules import CapsuleGuard, self_collision
+from robocal.plan.capsules import CapsuleGuard, beam_blocked, self_collision
 
 
 @dataclass(frozen=True)
@@ -29,12 +29,16 @@ class TrackerSight:
         Largest angle between the SMR's normal (the tool z axis) and the line of sight.
     min_distance, max_distance : float, mm
         The tracker's measuring range.
+    line_of_sight : float or None, mm
+        When given, the beam must clear every link capsule of this radius
+        (:func:`robocal.plan.capsules.beam_blocked`).
     """
 
     position: tuple[float, float, float]
     max_incidence: float = math.radians(30.0)
     min_distance: float = 500.0
     max_distance: float = math.inf
+    line_of_sight: float | None = None
 
 
 @dataclass(frozen=True)
@@ -65,8 +69,9 @@ class Constraints:
         if self.tracker is not None:
             t = self.tracker
             far = "" if math.isinf(t.max_distance) else f", at most {t.max_distance:g} mm"
+            beam = "" if t.line_of_sight is None else f", beam clear of {t.line_of_sight:g} mm link capsules"
             out.append(f"tracker at ({', '.join(f'{v:g}' for v in t.position)}) mm, SMR incidence at most "
-                       f"{math.degrees(t.max_incidence):g} deg, distance at least {t.min_distance:g} mm{far}")
+                       f"{math.degrees(t.max_incidence):g} deg, distance at least {t.min_distance:g} mm{far}{beam}")
         if self.capsules is not None:
             out.append(f"no self-collision of {self.capsules.radius:g} mm link capsules")
         return out
@@ -121,6 +126,8 @@ def violations(robot: Robot, q: np.ndarray, constraints: Constraints) -> dict[st
         out["too close to the tracker"] = distance < t.min_distance
         if not math.isinf(t.max_distance):
             out["too far from the tracker"] = distance > t.max_distance
+        if t.line_of_sight is not None:
+            out["beam blocked by the arm"] = beam_blocked(robot, q, t.position, t.line_of_sight)
     if constraints.capsules is not None:
         out["self-collision"] = self_collision(robot, q, constraints.capsules)
     return out
