@@ -170,10 +170,10 @@ def test_local_refinement_improves_the_criterion_and_stays_admissible(criterion)
     limits and the sensible region (TCP above the mounting plane, away from axis 1)."""
     pool_only = plan_poses(SEED, 30, PlanSettings(n_candidates=2000, criterion=criterion, refine_rounds=0))
     refined = plan_of(criterion)
-    assert refined.refined > 0 and pool_only.refined == 0
+    assert 0 < refined.refined <= 30 and pool_only.refined == 0
     setup = setup_of()
     pool = {tuple(np.round(q, 12)) for q in setup.pool_q}
-    assert sum(tuple(np.round(q, 12)) not in pool for q in refined.q) > 0
+    assert sum(tuple(np.round(q, 12)) not in pool for q in refined.q) == refined.refined
     assert all(tuple(np.round(q, 12)) in pool for q in pool_only.q)
     if criterion == "D":
         assert refined.prediction.log_det > pool_only.prediction.log_det

@@ -148,7 +148,7 @@ class Plan:
     accuracy_mm, poses_needed : the accuracy target and the smallest planned (greedy) set
         that reaches it (None if not asked or not reached)
     sweeps, swaps : exchange refinement
-    refined : chosen poses replaced by nearby admissible ones in the local refinement
+    refined : chosen poses replaced by nearby admissible ones in the local refinement (of N)
     seconds : planning time
     """
 
@@ -464,7 +464,7 @@ def plan_poses(
     refined = _refine(setup, chosen, settings.criterion, crit_weight, settings.refine_rounds, settings.seed, progress)
     if accuracy_mm is not None and poses_needed == n and \
             expected_rms(information_matrix(refined.jac), setup.weight, sigma) > accuracy_mm:
-        refined = Refinement(setup.pool_q[chosen], setup.jac[chosen], 0, 0)
+        refined = Refinement(setup.pool_q[chosen], setup.jac[chosen], 0, 0, 0)
     q = refined.q[visiting_order(refined.q, setup.model.robot.limits)]
     rng = np.random.default_rng([settings.seed, 1])
     prediction = _predict(setup, q, sigma)
@@ -491,7 +491,7 @@ def plan_poses(
         poses_needed=poses_needed,
         sweeps=sweeps,
         swaps=swaps,
-        refined=refined.swaps,
+        refined=refined.moved,
         seconds=time.perf_counter() - start,
     )
 

@@ -35,13 +35,15 @@ class Refinement:
     ----------
     q : (N, n) array, rad, the refined poses
     jac : (N, 3, P) their column-scaled Jacobians
-    rounds : int; swaps : int, perturbations that replaced a chosen pose
+    rounds : int; swaps : int, exchanges made over all rounds
+    moved : int, poses of the result that are not among the starting ones
     """
 
     q: np.ndarray
     jac: np.ndarray
     rounds: int
     swaps: int
+    moved: int = 0
 
 
 def refine_poses(
@@ -75,6 +77,7 @@ def refine_poses(
     Refinement
     """
     q, jac = np.array(q, dtype=float), np.array(jac, dtype=float)
+    start = q.copy()
     lo, hi = box
     n = len(q)
     step, swaps = FIRST_STEP, 0
@@ -90,4 +93,5 @@ def refine_poses(
         step *= SHRINK
         if progress:
             progress(1)
-    return Refinement(q, jac, rounds, swaps)
+    kept = (q[:, None, :] == start[None, :, :]).all(axis=2).any(axis=1)
+    return Refinement(q, jac, rounds, swaps, int((~kept).sum()))
