@@ -38,6 +38,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -198,7 +199,7 @@ def speed() -> bool:
 
 def constrained() -> bool:
     robot = load_preset("seed-abb-6r")
-    constraints = Constraints(tracker=TRACKER.tracker, capsules=CapsuleGuard(50.0))
+    constraints = Constraints(tracker=replace(TRACKER.tracker, line_of_sight=50.0), capsules=CapsuleGuard(50.0))
     start = time.perf_counter()
     plan = plan_poses(robot, N_POSES, PlanSettings(constraints=constraints))
     seconds = time.perf_counter() - start
@@ -206,7 +207,7 @@ def constrained() -> bool:
     broken = int(np.any(np.column_stack(list(bad.values())), axis=1).sum())
     pred = plan.prediction
     ok = broken == 0 and pred.identifiable_rank == pred.identifiable_parameters
-    print(f"tracker at (2000, 0, 800) mm, SMR incidence <= 30 deg, >= 1000 mm, 50 mm capsules: "
+    print(f"tracker at (2000, 0, 800) mm, SMR incidence <= 30 deg, >= 1000 mm, beam clear of the arm, 50 mm capsules: "
           f"{plan.candidates} candidates of {plan.sampled} sampled, {seconds:.1f} s; chosen poses breaking a "
           f"constraint: {broken} of {pred.n}; rank {pred.identifiable_rank} of {pred.identifiable_parameters}; "
           f"expected RMS {pred.expected_rms_mm:.4f} mm vs random {plan.random.mean_mm:.4f} mm  {'PASS' if ok else 'FAIL'}")
