@@ -17,7 +17,7 @@ from hypothesis import given, settings, strategies as st
 
 from robocal.errors import InputError
 from robocal.identify import identify, noise_floor_rms
-from robocal.kinematics import forward_kinematics
+from robocal.kinematics import forward_kinematics, tcp_positions
 from robocal.model import load_preset
 from robocal.plan import (
     CapsuleGuard,
@@ -316,6 +316,67 @@ def test_planned_poses_keep_the_line_of_sight():
     assert np.all(brute_force_beam(SEED, blocked[:5], sight.position, 50.0) < 50.0 + 3.0)
 
 
+# ------------------------------------------------------------------- several SMRs
+TWO_SMRS = SEED.with_targets(["1", "2"]).with_parameters(
+    {"target.1.z": 120.0, "target.2.x": 70.0, "target.2.y": 90.0, "target.2.z": 220.0})
+
+
+@lru_cache(maxsize=None)
+def two_smr_plan(constraints: Constraints = Constraints()):
+    return plan_poses(TWO_SMRS, 30, PlanSettings(n_candidates=2000, targets=("1", "2"), constraints=constraints))
+
+
+def test_several_targets_stack_their_rows_and_the_gains_still_match():
+    setup = _setup(TWO_SMRS, PlanSettings(n_candidates=300, targets=("1", "2")), None, None)
+    assert setup.jac.shape[1] == 6
+    assert any(p.startswith("target.2.") for p in setup.model.parameters)
+    assert not any(p.startswith("tool.") for p in setup.model.parameters)
+    info = information_matrix(setup.jac[:40])
+    for criterion, value in (("D", log_det), ("A", lambda m: -np.trace(np.linalg.inv(m)))):
+        gains = _gains(setup.jac[100:106], info, criterion, None, exact=True)
+        for k, j in enumerate(range(100, 106)):
+            expected = value(info + setup.jac[j].T @ setup.jac[j]) - value(info)
+            assert gains[k] == pytest.approx(expected, rel=1e-6, abs=1e-9), criterion
+
+
+def test_two_smr_plan_predicts_what_identification_reaches():
+    """Measure both SMRs at the planned poses, identify, and compare the achieved RMS over
+    both targets at held-out poses with the prediction; the ranks agree too."""
+    plan = two_smr_plan()
+    assert plan.targets == ("1", "2") and plan.prediction.identifiable_rank == plan.prediction.identifiable_parameters
+    achieved = []
+    for seed in range(16):
+        sim = simulate(TWO_SMRS, SimulationSettings(n_calibration=30, n_validation=150, noise=SIGMA, seed=seed))
+        meas, _ = measure(sim.truth, plan.q, np.random.default_rng(seed + 50), SIGMA)
+        assert len(meas) == 60
+        cal = identify(TWO_SMRS, meas)
+        assert cal.identifiability["rank"] == plan.prediction.identifiable_rank
+        q_val = sim.validation.q[::2]  # the simulator measures both targets per pose: take each pose once
+        err = np.concatenate([cal.predict(q_val, t) - tcp_positions(sim.truth, q_val, np.full(len(q_val), k))
+                              for k, t in enumerate(("1", "2"))])
+        achieved.append(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    ratio = np.mean(achieved) / plan.prediction.expected_rms_mm
+    assert 0.8 < ratio < 1.2, ratio
+    assert plan.prediction.expected_rms_mm < plan.random.mean_mm
+
+
+def test_every_smr_of_every_chosen_pose_is_visible():
+    plan = two_smr_plan(Constraints(tracker=TRACKER))
+    local = TWO_SMRS.in_base_frame()
+    pose = forward_kinematics(local, plan.q)
+    for k in range(2):
+        point = tcp_positions(local, plan.q, np.full(len(plan.q), k))
+        line = np.array(TRACKER.position) - point
+        dist = np.linalg.norm(line, axis=1)
+        incidence = np.degrees(np.arccos(np.einsum("ni,ni->n", pose[:, :3, 2], line) / dist))
+        assert np.all(incidence <= 35.0 + 1e-9) and np.all((dist >= 900.0) & (dist <= 2600.0))
+    # checking the TCP alone would accept poses where an SMR is out of sight
+    q = np.random.default_rng(2).uniform(SEED.limits[:, 0], SEED.limits[:, 1], (4000, 6))
+    tcp_ok = admissible(TWO_SMRS, q, Constraints(tracker=TRACKER))
+    both_ok = admissible(TWO_SMRS, q, Constraints(tracker=TRACKER), ("1", "2"))
+    assert (tcp_ok & ~both_ok).sum() > 0
+
+
 segment = st.lists(st.floats(-100, 100), min_size=3, max_size=3)
 
 
@@ -421,6 +482,22 @@ def test_cli_task_poses_and_accuracy_without_n(tmp_path):
     assert read_joints_file(out)[2].shape == (summary["n"], 6)
 
 
+def test_cli_plans_for_several_smrs(tmp_path):
+    from robocal.model.yaml_io import dump_robot_yaml
+
+    (tmp_path / "two.yaml").write_text(dump_robot_yaml(TWO_SMRS))
+    res = run_robocal("plan", "--robot", "two.yaml", "--n", 30, "--out", "poses.csv", "--candidates", 2000,
+                      "--targets", "all", "--tracker", "1800,300,900", "--json", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout)
+    assert summary["targets"] == ["1", "2"] and summary["identifiable_parameters"] == 30
+    comments = read_joints_file(tmp_path / "poses.csv")[0]
+    assert any("measure the targets 1, 2 at every pose" in c for c in comments)
+    res = run_robocal("plan", "--robot", "two.yaml", "--n", 30, "--out", "p2.csv", "--targets", "1,9", cwd=tmp_path)
+    assert res.returncode == 2 and "target(s) 9 not in the robot description" in res.stderr
+    assert not (tmp_path / "p2.csv").exists()
+
+
 BAD = [
     # (arguments, files to write, text expected on the one stderr line)
     (["--n", "30", "--tracker", "1,2"], {}, "--tracker: expected X,Y,Z"),
@@ -428,6 +505,8 @@ BAD = [
     (["--n", "30", "--box", "500,0,0,100,1,1"], {}, "every minimum must be below"),
     (["--n", "30", "--max-incidence", "20"], {}, "--max-incidence needs --tracker"),
     (["--n", "30", "--line-of-sight"], {}, "--line-of-sight needs --tracker"),
+    (["--n", "30", "--targets", "all"], {}, "--targets all: the robot description seed-abb-6r has no targets"),
+    (["--n", "30", "--targets", "1,,2"], {}, "--targets: expected target ids"),
     (["--n", "30", "--link-radius", "40"], {}, "--link-radius needs --collision or --line-of-sight"),
     (["--n", "10"], {}, "at least 27 poses"),
     (["--n", "30", "--task", "task.csv"], {"task.csv": "q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n1,2,abc,4,5,6\n"},

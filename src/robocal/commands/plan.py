@@ -56,6 +56,19 @@ def _constraints(box, tracker, max_incidence, min_distance, max_distance, collis
     return Constraints(box_v, sight, capsules)
 
 
+def _targets(spec, robot) -> tuple[str, ...]:
+    if spec is None:
+        return ()
+    if spec.strip().lower() == "all":
+        if not robot.targets:
+            raise InputError(f"--targets all: the robot description {robot.name} has no targets")
+        return robot.target_ids
+    ids = tuple(t.strip() for t in spec.split(","))
+    if not all(ids):
+        raise InputError(f"--targets: expected target ids separated by commas, got {spec!r}")
+    return ids
+
+
 def _read_poses(path, robot):
     from robocal.measure import read_joints
     from robocal.plan.candidates import check_in_limits
@@ -101,6 +114,8 @@ def _comments(plan) -> list[str]:
         f"identifiable rank {pred.identifiable_rank} of {pred.identifiable_parameters}",
         f"expected RMS averaged over {plan.evaluated_on}",
     ]
+    if plan.targets:
+        lines.append("measure the targets " + ", ".join(plan.targets) + " at every pose")
     if plan.constraints:
         lines.append("constraints: " + "; ".join(plan.constraints))
     if plan.curve:
@@ -178,6 +193,9 @@ def register(cli) -> None:
                        "error over the task poses; without --task, over the admissible workspace).")
     @click.option("--task", "task_path", default=None,
                   help="Joints CSV of task poses: the accuracy is predicted (and, by default, optimised) there.")
+    @click.option("--targets", "targets_spec", default=None, metavar="ID,ID|all",
+                  help="Measure these targets (SMRs) of the robot description at every pose instead of the TCP; "
+                       "'all' for every one.")
     @click.option("--candidates", "n_candidates", default=10_000, show_default=True, type=click.IntRange(10),
                   help="Size of the random candidate pool.")
     @click.option("--box", default=None, metavar="XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX",
@@ -207,7 +225,7 @@ def register(cli) -> None:
     @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the candidate pool.")
     @click.option("--force", is_flag=True, help="Overwrite an existing output file.")
     @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of tables.")
-    def plan(robot_spec, n, out_path, evaluate_path, criterion, task_path, n_candidates, box, tracker,
+    def plan(robot_spec, n, out_path, evaluate_path, criterion, task_path, targets_spec, n_candidates, box, tracker,
              max_incidence, min_distance, max_distance, collision, line_of_sight, link_radius, sigma, accuracy,
              curve_to, random_sets, refine_rounds, seed, force, as_json):
         """Choose the poses to measure and predict the accuracy before measuring.
@@ -242,7 +260,8 @@ def register(cli) -> None:
         from robocal.plan import PlanSettings, evaluate_poses, plan_poses
 
         settings = PlanSettings(n_candidates=n_candidates, criterion=crit, sigma=sigma, constraints=constraints,
-                                random_sets=random_sets, seed=seed, refine_rounds=refine_rounds)
+                                random_sets=random_sets, seed=seed, refine_rounds=refine_rounds,
+                                targets=_targets(targets_spec, robot))
         if evaluate_path is not None:
             q, lines = _read_poses(evaluate_path, robot)
             result = evaluate_poses(robot, q, settings, task_q, task_path, evaluate_path)

@@ -50,6 +50,7 @@ def candidate_pool(
     constraints: Constraints,
     rng: np.random.Generator,
     max_sampled: int | None = None,
+    targets: tuple[str, ...] = (),
 ) -> CandidatePool:
     """``size`` random admissible configurations (fewer if the constraints reject nearly all).
 
@@ -61,6 +62,7 @@ def candidate_pool(
     rng : numpy Generator
     max_sampled : int, optional
         Give up after drawing this many (default ``max(100 * size, 10**5)``).
+    targets : ids of the robot's targets measured at every pose (default: the TCP)
 
     Returns
     -------
@@ -74,7 +76,7 @@ def candidate_pool(
         except RuntimeError as exc:  # the arm hardly ever has its TCP in the sensible region
             raise InputError(f"cannot draw candidate poses: {exc}") from None
         sampled += len(batch)
-        keep = batch[admissible(robot, batch, constraints)] if constraints.any else batch
+        keep = batch[admissible(robot, batch, constraints, targets)] if constraints.any else batch
         found.append(keep)
         count += len(keep)
     q = np.vstack(found)[:size] if found else np.zeros((0, robot.n_joints))
@@ -93,31 +95,57 @@ class DesignModel:
     parameters : tuple of str
         Parameters identifiable in this model, in identify's priority order.
     structurally_unidentifiable : tuple of (name, combination)
+    targets : tuple of str
+        The robot's targets measured at every pose, in this order (empty: the TCP).
     """
 
     robot: Robot
     parameters: tuple[str, ...]
     structurally_unidentifiable: tuple[tuple[str, str], ...]
+    targets: tuple[str, ...] = ()
 
     @property
     def size(self) -> int:
         return len(self.parameters)
 
+    @property
+    def points_per_pose(self) -> int:
+        return max(len(self.targets), 1)
+
+    def target_index(self, n_poses: int) -> np.ndarray | None:
+        """``(n_poses * K,)`` target of each measured row (poses repeated, targets inner), or None."""
+        if not self.targets:
+            return None
+        return np.tile(np.arange(len(self.targets)), n_poses)
+
     def jacobian(self, q: np.ndarray, parameters=None) -> np.ndarray:
-        """Position Jacobian ``(N, 3, P)`` (mm per mm or rad) at ``q`` (N, n) rad."""
+        """Position Jacobian ``(N, 3 K, P)`` (mm per mm or rad) at ``q`` (N, n) rad: the rows
+        of the K measured points of each pose together."""
         names = self.robot.parameter_names()
         idx = [names.index(p) for p in (parameters or self.parameters)]
-        return parameter_jacobian(self.robot, q)[..., idx]
+        q = np.atleast_2d(q)
+        k = self.points_per_pose
+        rows = np.repeat(q, k, axis=0) if self.targets else q
+        jac = parameter_jacobian(self.robot, rows, self.target_index(len(q)))[..., idx]
+        return jac.reshape(len(q), 3 * k, len(idx))
 
 
-def design_model(robot: Robot) -> DesignModel:
-    """The parameters ``robocal identify`` would estimate from position-only TCP data."""
+def design_model(robot: Robot, targets: tuple[str, ...] = ()) -> DesignModel:
+    """The parameters ``robocal identify`` would estimate from position-only data of the
+    TCP, or of ``targets`` (ids of the robot's targets, each measured at every pose)."""
     # the same candidate list and structural analysis as identify, so both agree on P
     from robocal.identify.least_squares import model_parameters
 
-    work = replace(robot, targets=()).in_base_frame()
-    _, _, structural = model_parameters(work, False, False, (), RANK_TOLERANCE)
-    return DesignModel(work, tuple(structural.kept), tuple(tuple(d) for d in structural.dropped))
+    targets = tuple(str(t) for t in targets)
+    unknown = [t for t in targets if t not in robot.target_ids]
+    if unknown:
+        raise InputError(f"target(s) {', '.join(unknown)} not in the robot description {robot.name} (it has: "
+                         f"{', '.join(robot.target_ids) or 'none'}); give their nominal offsets under 'targets:'")
+    if len(set(targets)) != len(targets):
+        raise InputError(f"--targets names a target twice: {', '.join(targets)}")
+    work = replace(robot, targets=tuple((t, tuple(robot.target_offset(t))) for t in targets)).in_base_frame()
+    _, _, structural = model_parameters(work, False, bool(targets), (), RANK_TOLERANCE)
+    return DesignModel(work, tuple(structural.kept), tuple(tuple(d) for d in structural.dropped), targets)
 
 
 def check_in_limits(robot: Robot, q: np.ndarray, lines, path: str) -> None:

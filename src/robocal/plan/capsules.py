@@ -126,7 +126,8 @@ def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nda
     return np.sqrt(np.sum(gap * gap, axis=-1))
 
 
-def beam_blocked(robot: Robot, q: np.ndarray, tracker_position, radius: float) -> np.ndarray:
+def beam_blocked(robot: Robot, q: np.ndarray, tracker_position, radius: float,
+                 points: np.ndarray | None = None) -> np.ndarray:
     """Which poses put a link capsule in the tracker's line of sight to the SMR.
 
     The beam runs from the tracker to the SMR (the TCP); the SMR holder (flange to TCP) and
@@ -138,20 +139,22 @@ def beam_blocked(robot: Robot, q: np.ndarray, tracker_position, radius: float) -
     q : (N, n) array, rad
     tracker_position : (3,) mm, robot base frame
     radius : float, mm, of every link capsule
+    points : (N, 3) array, mm, optional: where the SMR is, if not at the TCP
 
     Returns
     -------
     (N,) bool array, True where a link blocks the beam
     """
-    points = arm_points(robot, q)
+    arm = arm_points(robot, q)
     tracker = np.asarray(tracker_position, dtype=float)
-    tcp = points[:, -1]
+    tcp = arm[:, -1] if points is None else np.asarray(points, dtype=float)
     sight = tcp - tracker
     length = np.linalg.norm(sight, axis=1, keepdims=True)
     end = tracker + sight * np.clip(1.0 - radius / np.maximum(length, 1e-12), 0.0, 1.0)
-    links = points[:, :-1]  # segments up to the flange: the holder carries the SMR
+    has_holder = _segment_lengths(robot.in_base_frame())[-1] > MIN_SEGMENT
+    links = arm[:, :-1] if has_holder else arm  # segments up to the flange: the holder carries the SMR
     if links.shape[1] < 2:
-        return np.zeros(len(points), bool)
+        return np.zeros(len(arm), bool)
     start = np.broadcast_to(tracker, end.shape)
     dist = segment_distances(start[:, None], end[:, None], links[:, :-1], links[:, 1:])
     return (dist < radius).any(axis=1) & (length[:, 0] > radius)

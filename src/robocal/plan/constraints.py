@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robocal.kinematics.forward import forward_kinematics
+from robocal.kinematics.forward import forward_kinematics, tcp_positions
 from robocal.model.robot import Robot
 from robocal.plan.capsules import CapsuleGuard, beam_blocked, self_collision
 
@@ -77,7 +77,8 @@ class Constraints:
         return out
 
 
-def incidence_and_distance(tcp_pose: np.ndarray, tracker_position) -> tuple[np.ndarray, np.ndarray]:
+def incidence_and_distance(tcp_pose: np.ndarray, tracker_position, points: np.ndarray | None = None
+                           ) -> tuple[np.ndarray, np.ndarray]:
     """Angle between the tool z axis and the line of sight to the tracker, and the distance.
 
     Parameters
@@ -85,6 +86,9 @@ def incidence_and_distance(tcp_pose: np.ndarray, tracker_position) -> tuple[np.n
     tcp_pose : (N, 4, 4) array, mm, robot base frame (``forward_kinematics`` of the robot
         in its base frame)
     tracker_position : (3,) mm, robot base frame
+    points : (N, 3) array, mm, optional
+        Where the SMR is, if not at the TCP (another target on the tool; its opening is
+        along the tool z axis too).
 
     Returns
     -------
@@ -92,13 +96,25 @@ def incidence_and_distance(tcp_pose: np.ndarray, tracker_position) -> tuple[np.n
     distance : (N,) array, mm
     """
     pose = tcp_pose
-    sight = np.asarray(tracker_position, dtype=float) - pose[:, :3, 3]
+    at = pose[:, :3, 3] if points is None else points
+    sight = np.asarray(tracker_position, dtype=float) - at
     distance = np.linalg.norm(sight, axis=1)
     cos = np.einsum("ni,ni->n", pose[:, :3, 2], sight) / np.maximum(distance, 1e-12)
     return np.arccos(np.clip(cos, -1.0, 1.0)), distance
 
 
-def violations(robot: Robot, q: np.ndarray, constraints: Constraints) -> dict[str, np.ndarray]:
+def measured_points(robot: Robot, q: np.ndarray, targets: tuple[str, ...] = ()) -> np.ndarray:
+    """Where the SMRs are: ``(N, K, 3)`` mm, robot base frame; the TCP (K = 1) without
+    ``targets``, else each of those targets of ``robot``."""
+    local = robot.in_base_frame()
+    if not targets:
+        return tcp_positions(local, q)[:, None]
+    index = [local.target_ids.index(t) for t in targets]
+    return np.stack([tcp_positions(local, q, np.full(len(q), k)) for k in index], axis=1)
+
+
+def violations(robot: Robot, q: np.ndarray, constraints: Constraints,
+               targets: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
     """Which poses break which constraint.
 
     Parameters
@@ -106,6 +122,8 @@ def violations(robot: Robot, q: np.ndarray, constraints: Constraints) -> dict[st
     robot : Robot
     q : (N, n) array, rad
     constraints : Constraints
+    targets : ids of ``robot``'s targets measured at every pose (default: the TCP); the
+        box and the tracker's checks hold for each of them
 
     Returns
     -------
@@ -115,28 +133,33 @@ def violations(robot: Robot, q: np.ndarray, constraints: Constraints) -> dict[st
     out: dict[str, np.ndarray] = {}
     needs_tcp = constraints.box is not None or constraints.tracker is not None
     pose = forward_kinematics(robot.in_base_frame(), q) if needs_tcp else None
+    points = measured_points(robot, q, targets) if needs_tcp else None
+    what = "TCP" if not targets else "an SMR"
     if constraints.box is not None:
-        tcp = pose[:, :3, 3]
         lo, hi = np.array(constraints.box[:3]), np.array(constraints.box[3:])
-        out["TCP outside the box"] = ((tcp < lo) | (tcp > hi)).any(axis=1)
+        out[f"{what} outside the box"] = ((points < lo) | (points > hi)).any(axis=(1, 2))
     if constraints.tracker is not None:
         t = constraints.tracker
-        incidence, distance = incidence_and_distance(pose, t.position)
+        k = points.shape[1]
+        sight = [incidence_and_distance(pose, t.position, points[:, j]) for j in range(k)]
+        incidence = np.max([s[0] for s in sight], axis=0)
+        near, far = np.min([s[1] for s in sight], axis=0), np.max([s[1] for s in sight], axis=0)
         out["SMR turned away from the tracker"] = incidence > t.max_incidence
-        out["too close to the tracker"] = distance < t.min_distance
+        out["too close to the tracker"] = near < t.min_distance
         if not math.isinf(t.max_distance):
-            out["too far from the tracker"] = distance > t.max_distance
+            out["too far from the tracker"] = far > t.max_distance
         if t.line_of_sight is not None:
-            out["beam blocked by the arm"] = beam_blocked(robot, q, t.position, t.line_of_sight)
+            out["beam blocked by the arm"] = np.any(
+                [beam_blocked(robot, q, t.position, t.line_of_sight, points[:, j]) for j in range(k)], axis=0)
     if constraints.capsules is not None:
         out["self-collision"] = self_collision(robot, q, constraints.capsules)
     return out
 
 
-def admissible(robot: Robot, q: np.ndarray, constraints: Constraints) -> np.ndarray:
-    """``(N,)`` bool: the poses that satisfy every constraint."""
+def admissible(robot: Robot, q: np.ndarray, constraints: Constraints, targets: tuple[str, ...] = ()) -> np.ndarray:
+    """``(N,)`` bool: the poses that satisfy every constraint (for each of ``targets``)."""
     q = np.atleast_2d(q)
     ok = np.ones(len(q), bool)
-    for bad in violations(robot, q, constraints).values():
+    for bad in violations(robot, q, constraints, targets).values():
         ok &= ~bad
     return ok

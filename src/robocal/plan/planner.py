@@ -62,6 +62,7 @@ class PlanSettings:
     max_sweeps : exchange sweeps after the greedy pass (0: greedy only)
     refine_rounds : rounds of local refinement around the chosen poses, beyond the pool
         (0: the chosen poses are pool members)
+    targets : ids of the robot's targets (SMRs) measured at every pose; empty: the TCP
     """
 
     n_candidates: int = 10_000
@@ -72,6 +73,7 @@ class PlanSettings:
     seed: int = 0
     max_sweeps: int = 6
     refine_rounds: int = 4
+    targets: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -150,6 +152,7 @@ class Plan:
     sweeps, swaps : exchange refinement
     refined : chosen poses replaced by nearby admissible ones in the local refinement (of N)
     seconds : planning time
+    targets : the robot's targets measured at every pose (empty: the TCP)
     """
 
     robot: str
@@ -171,6 +174,7 @@ class Plan:
     swaps: int
     refined: int
     seconds: float
+    targets: tuple[str, ...] = ()
 
     def summary(self) -> dict:
         """JSON-ready figures (mm, deg)."""
@@ -184,6 +188,7 @@ class Plan:
             "candidates": self.candidates,
             "candidates_sampled": self.sampled,
             "evaluated_on": self.evaluated_on,
+            "targets": list(self.targets),
             "constraints": list(self.constraints),
             "curve": [{"n": c.n, "expected_rms_mm": _finite(c.expected_rms_mm),
                        "random_expected_rms_mm": _finite(c.random_expected_rms_mm)} for c in self.curve],
@@ -273,8 +278,9 @@ def _setup(robot: Robot, settings: PlanSettings, task_q: np.ndarray | None, task
         raise InputError(f"unknown criterion {settings.criterion!r} (known: {', '.join(CRITERIA)})")
     if settings.sigma <= 0:
         raise InputError(f"sigma must be positive, got {settings.sigma:g} mm")
-    model = design_model(robot)
-    pool = candidate_pool(model.robot, settings.n_candidates, settings.constraints, np.random.default_rng(settings.seed))
+    model = design_model(robot, settings.targets)
+    pool = candidate_pool(model.robot, settings.n_candidates, settings.constraints, np.random.default_rng(settings.seed),
+                          targets=model.targets)
     if len(pool) < max(model.size, 2):
         raise InputError(
             f"only {len(pool)} of {pool.sampled} sampled configurations satisfy the constraints "
@@ -291,6 +297,9 @@ def _setup(robot: Robot, settings: PlanSettings, task_q: np.ndarray | None, task
     else:
         weight = mean_information(jac)
         evaluation_q, where = pool.q, f"the {len(pool)} candidate poses (the admissible workspace)"
+    if model.targets:
+        weight = weight / model.points_per_pose  # the RMS is per measured point, not per pose
+        where += f", targets {', '.join(model.targets)}"
     return _Setup(model, settings.constraints, pool.q, pool.sampled, jac, scale, weight, evaluation_q, where)
 
 
@@ -300,7 +309,7 @@ def _refine(setup: _Setup, chosen: np.ndarray, criterion: str, weight, rounds: i
 
     def admissible_here(q):
         ok = sensible_configurations(robot, q)
-        return ok & admissible(robot, q, setup.constraints) if setup.constraints.any else ok
+        return ok & admissible(robot, q, setup.constraints, setup.model.targets) if setup.constraints.any else ok
 
     return refine_poses(setup.pool_q[chosen], setup.jac[chosen], lambda q: setup.model.jacobian(q) / setup.scale,
                         admissible_here, sampling_box(robot), criterion, weight, np.random.default_rng([seed, 2]),
@@ -314,7 +323,10 @@ def _predict(setup: _Setup, q: np.ndarray, sigma: float) -> Prediction:
     ident = analyse_identifiability(raw.reshape(-1, model.size), list(model.parameters), RANK_TOLERANCE,
                                     n_measurements=len(q))
     if ident.rank:
-        rms = noise_floor_rms(model.robot, list(ident.kept), q, setup.evaluation_q, sigma)
+        k, ev = model.points_per_pose, setup.evaluation_q
+        rows = (np.repeat(q, k, axis=0), np.repeat(ev, k, axis=0)) if model.targets else (q, ev)
+        rms = noise_floor_rms(model.robot, list(ident.kept), *rows, sigma, model.target_index(len(q)),
+                              model.target_index(len(ev)))
     else:
         rms = math.inf
     return Prediction(
@@ -493,6 +505,7 @@ def plan_poses(
         swaps=swaps,
         refined=refined.moved,
         seconds=time.perf_counter() - start,
+        targets=setup.model.targets,
     )
 
 
@@ -520,7 +533,7 @@ def evaluate_poses(
             f"{distinct} distinct poses are too few: {p} parameters are identifiable from position "
             f"measurements of this robot, so identification needs at least {p} poses", path
         )
-    bad = violations(setup.model.robot, q, settings.constraints)
+    bad = violations(setup.model.robot, q, settings.constraints, setup.model.targets)
     rows = []
     for r in range(len(q)):
         problems = tuple(name for name, mask in bad.items() if mask[r])

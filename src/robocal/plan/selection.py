@@ -113,6 +113,9 @@ def _gains(jac, info, criterion, weight, exact: bool = False) -> np.ndarray:
     inverse = np.linalg.inv(info + ridge * np.eye(p))
     b, eye_s = _projections(jac, inverse)
     if criterion in ("D", "O1"):
+        if eye_s.shape[1] != 3:  # several targets per pose: 3 K rows
+            sign, logdet = np.linalg.slogdet(eye_s)
+            return np.where(sign > 0, logdet, np.log(1e-300))
         return np.log(np.maximum(_det3(eye_s), 1e-300))
     if criterion == "A":
         return _trace_decrease(b, eye_s, None)
