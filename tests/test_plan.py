@@ -493,6 +493,15 @@ def test_cli_plans_for_several_smrs(tmp_path):
     assert summary["targets"] == ["1", "2"] and summary["identifiable_parameters"] == 30
     comments = read_joints_file(tmp_path / "poses.csv")[0]
     assert any("measure the targets 1, 2 at every pose" in c for c in comments)
+    # a measurement file has a row per target: each pose counts once
+    q_deg = read_joints_file(tmp_path / "poses.csv")[2]
+    rows = "".join(f"{t},{','.join(f'{v:.9g}' for v in q)},0,0,0\n" for q in q_deg for t in ("1", "2"))
+    (tmp_path / "meas.csv").write_text("# units: mm, deg\ntarget,q1,q2,q3,q4,q5,q6,x,y,z\n" + rows)
+    res = run_robocal("plan", "--robot", "two.yaml", "--evaluate", "meas.csv", "--targets", "all", "--candidates",
+                      2000, "--json", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    ev = json.loads(res.stdout)
+    assert ev["n"] == 30 and "30 rows repeat an earlier pose" in res.stderr
     res = run_robocal("plan", "--robot", "two.yaml", "--n", 30, "--out", "p2.csv", "--targets", "1,9", cwd=tmp_path)
     assert res.returncode == 2 and "target(s) 9 not in the robot description" in res.stderr
     assert not (tmp_path / "p2.csv").exists()

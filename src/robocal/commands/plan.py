@@ -264,9 +264,21 @@ def register(cli) -> None:
                                 targets=_targets(targets_spec, robot))
         if evaluate_path is not None:
             q, lines = _read_poses(evaluate_path, robot)
+            repeats = 0
+            if settings.targets:
+                # a measurement file has one row per target and pose: each pose measures them all
+                import numpy as np
+
+                _, first = np.unique(np.round(q, 9), axis=0, return_index=True)
+                first = np.sort(first)
+                repeats = len(q) - len(first)
+                q, lines = q[first], np.asarray(lines)[first]
             result = evaluate_poses(robot, q, settings, task_q, task_path, evaluate_path)
             summary = {"mode": "evaluate", "file": str(evaluate_path), **result.summary(lines)}
             messages = _warnings(result.prediction, result.candidates, n_candidates)
+            if repeats:
+                messages.append(f"{repeats} rows repeat an earlier pose (one row per target): each pose is counted "
+                                f"once, measuring targets {', '.join(settings.targets)}")
             if result.violations:
                 shown = ", ".join(str(v["line"]) for v in summary["violations"][:10])
                 more = "" if len(result.violations) <= 10 else f" and {len(result.violations) - 10} more"
