@@ -466,6 +466,7 @@ def test_cli_plan_and_evaluate_with_a_tracker(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "expected validation RMS" in res.stdout and "poses needed for 0.0125 mm" in res.stdout
     assert "beam clear of 50 mm link capsules" in res.stdout
+    assert "--criterion task minimises the expected error itself" in " ".join(res.stdout.split())
     assert res.stderr == ""
 
 

@@ -163,6 +163,9 @@ def _print_plan(plan, out) -> None:
         con.print(f"poses needed for {plan.accuracy_mm:g} mm: " + (str(needed) if needed else "not reached"))
     con.print(f"wrote {out} (visiting order: nearest neighbour + 2-opt, "
               f"{math.degrees(plan.path_length):.0f} deg of largest-joint moves)")
+    if plan.criterion != "task":
+        con.print(f"(criterion {plan.criterion} serves the parameters' precision; --criterion task minimises the "
+                  f"expected error itself, over {plan.evaluated_on.split(',')[0]})")
 
 
 def _warn(messages) -> None:
