@@ -377,6 +377,29 @@ def test_every_smr_of_every_chosen_pose_is_visible():
     assert (tcp_ok & ~both_ok).sum() > 0
 
 
+# ---------------------------------------------------------------------- full pose
+def test_full_pose_plan_predicts_what_identification_reaches():
+    """A 6-DoF probe: orientation noise sigma / weight, identify's default weighting; the
+    planned set's achieved position RMS matches the prediction, and beats position-only."""
+    weight = 100.0
+    plan = plan_poses(SEED, 30, PlanSettings(n_candidates=2000, orientation_weight=weight))
+    position_only = plan_of()
+    assert plan.prediction.identifiable_parameters > position_only.prediction.identifiable_parameters
+    assert plan.prediction.expected_rms_mm < position_only.prediction.expected_rms_mm
+    achieved = []
+    for seed in range(16):
+        sim = simulate(SEED, SimulationSettings(n_calibration=30, n_validation=300, noise=SIGMA, seed=seed))
+        meas, _ = measure(sim.truth, plan.q, np.random.default_rng(seed + 70), SIGMA, full_pose=True,
+                          orientation_noise_deg=math.degrees(SIGMA / weight))
+        cal = identify(SEED, meas, orientation_weight=weight)
+        assert cal.identifiability["rank"] == plan.prediction.identifiable_rank
+        err = cal.predict(sim.validation.q) - sim.validation_true_xyz
+        achieved.append(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    ratio = np.mean(achieved) / plan.prediction.expected_rms_mm
+    assert 0.8 < ratio < 1.2, ratio
+    assert plan.summary()["full_pose"] and plan.prediction.expected_rms_mm < plan.random.mean_mm
+
+
 segment = st.lists(st.floats(-100, 100), min_size=3, max_size=3)
 
 
@@ -515,6 +538,8 @@ BAD = [
     (["--n", "30", "--box", "500,0,0,100,1,1"], {}, "every minimum must be below"),
     (["--n", "30", "--max-incidence", "20"], {}, "--max-incidence needs --tracker"),
     (["--n", "30", "--line-of-sight"], {}, "--line-of-sight needs --tracker"),
+    (["--n", "30", "--orientation-weight", "50"], {}, "--orientation-weight needs --full-pose"),
+    (["--n", "30", "--full-pose", "--targets", "1"], {}, "target(s) 1 not in the robot description"),
     (["--n", "30", "--targets", "all"], {}, "--targets all: the robot description seed-abb-6r has no targets"),
     (["--n", "30", "--targets", "1,,2"], {}, "--targets: expected target ids"),
     (["--n", "30", "--link-radius", "40"], {}, "--link-radius needs --collision or --line-of-sight"),

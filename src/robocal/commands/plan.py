@@ -69,6 +69,16 @@ def _targets(spec, robot) -> tuple[str, ...]:
     return ids
 
 
+def _orientation_weight(full_pose: bool, weight: float | None) -> float | None:
+    if weight is not None and not full_pose:
+        raise InputError("--orientation-weight needs --full-pose")
+    if not full_pose:
+        return None
+    from robocal.identify.least_squares import ORIENTATION_WEIGHT
+
+    return ORIENTATION_WEIGHT if weight is None else weight
+
+
 def _read_poses(path, robot):
     from robocal.measure import read_joints
     from robocal.plan.candidates import check_in_limits
@@ -116,6 +126,9 @@ def _comments(plan) -> list[str]:
     ]
     if plan.targets:
         lines.append("measure the targets " + ", ".join(plan.targets) + " at every pose")
+    if plan.orientation_weight is not None:
+        lines.append(f"full-pose measurement (orientation weighted {plan.orientation_weight:g} mm/rad, as identify "
+                     f"weighs it)")
     if plan.constraints:
         lines.append("constraints: " + "; ".join(plan.constraints))
     if plan.curve:
@@ -199,6 +212,11 @@ def register(cli) -> None:
     @click.option("--targets", "targets_spec", default=None, metavar="ID,ID|all",
                   help="Measure these targets (SMRs) of the robot description at every pose instead of the TCP; "
                        "'all' for every one.")
+    @click.option("--full-pose", is_flag=True,
+                  help="Plan for full-pose measurement of the TCP (a 6-DoF probe): orientation noise is taken as "
+                       "sigma / --orientation-weight, the weighting identify uses.")
+    @click.option("--orientation-weight", type=click.FloatRange(0, min_open=True), default=None,
+                  help="With --full-pose: mm per rad, as for identify [100].")
     @click.option("--candidates", "n_candidates", default=10_000, show_default=True, type=click.IntRange(10),
                   help="Size of the random candidate pool.")
     @click.option("--box", default=None, metavar="XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX",
@@ -228,7 +246,8 @@ def register(cli) -> None:
     @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the candidate pool.")
     @click.option("--force", is_flag=True, help="Overwrite an existing output file.")
     @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of tables.")
-    def plan(robot_spec, n, out_path, evaluate_path, criterion, task_path, targets_spec, n_candidates, box, tracker,
+    def plan(robot_spec, n, out_path, evaluate_path, criterion, task_path, targets_spec, full_pose, orientation_weight,
+             n_candidates, box, tracker,
              max_incidence, min_distance, max_distance, collision, line_of_sight, link_radius, sigma, accuracy,
              curve_to, random_sets, refine_rounds, seed, force, as_json):
         """Choose the poses to measure and predict the accuracy before measuring.
@@ -264,7 +283,8 @@ def register(cli) -> None:
 
         settings = PlanSettings(n_candidates=n_candidates, criterion=crit, sigma=sigma, constraints=constraints,
                                 random_sets=random_sets, seed=seed, refine_rounds=refine_rounds,
-                                targets=_targets(targets_spec, robot))
+                                targets=_targets(targets_spec, robot),
+                                orientation_weight=_orientation_weight(full_pose, orientation_weight))
         if evaluate_path is not None:
             q, lines = _read_poses(evaluate_path, robot)
             repeats = 0

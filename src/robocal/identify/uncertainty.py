@@ -16,6 +16,7 @@ def noise_floor_rms(
     sigma: float,
     target_index_calibration: np.ndarray | None = None,
     target_index_validation: np.ndarray | None = None,
+    orientation_weight: float | None = None,
 ) -> float:
     """RMS 3-D prediction error (mm) of an efficient unbiased estimator.
 
@@ -30,10 +31,19 @@ def noise_floor_rms(
     identified : names of the identified parameters
     q_calibration : (N, n) rad;  q_validation : (M, n) rad
     sigma : float, mm, isotropic measurement noise per coordinate
+    orientation_weight : float, mm per rad, optional
+        Full-pose calibration data: orientation rows weighted so (the identification's
+        weighting), with orientation noise ``sigma / orientation_weight`` rad.  The
+        prediction is still of positions.
     """
     names = robot.parameter_names()
     idx = [names.index(c) for c in identified]
-    jc = parameter_jacobian(robot, q_calibration, target_index_calibration)[..., idx].reshape(-1, len(idx))
+    if orientation_weight is None:
+        jc = parameter_jacobian(robot, q_calibration, target_index_calibration)[..., idx].reshape(-1, len(idx))
+    else:
+        jc = parameter_jacobian(robot, q_calibration, target_index_calibration, orientation=True)[..., idx]
+        jc[:, 3:] *= orientation_weight
+        jc = jc.reshape(-1, len(idx))
     jv = parameter_jacobian(robot, q_validation, target_index_validation)[..., idx].reshape(-1, len(idx))
     m = jv @ np.linalg.pinv(jc)
     return float(sigma * np.sqrt(np.sum(m * m) / len(q_validation)))

@@ -97,12 +97,16 @@ class DesignModel:
     structurally_unidentifiable : tuple of (name, combination)
     targets : tuple of str
         The robot's targets measured at every pose, in this order (empty: the TCP).
+    orientation_weight : float or None, mm per rad
+        Full-pose measurement (TCP position and orientation, as identify weighs it); None
+        for position only.
     """
 
     robot: Robot
     parameters: tuple[str, ...]
     structurally_unidentifiable: tuple[tuple[str, str], ...]
     targets: tuple[str, ...] = ()
+    orientation_weight: float | None = None
 
     @property
     def size(self) -> int:
@@ -112,6 +116,11 @@ class DesignModel:
     def points_per_pose(self) -> int:
         return max(len(self.targets), 1)
 
+    @property
+    def position_rows(self) -> int:
+        """Rows of each pose's Jacobian that are positions (the first ones)."""
+        return 3 * self.points_per_pose
+
     def target_index(self, n_poses: int) -> np.ndarray | None:
         """``(n_poses * K,)`` target of each measured row (poses repeated, targets inner), or None."""
         if not self.targets:
@@ -119,20 +128,26 @@ class DesignModel:
         return np.tile(np.arange(len(self.targets)), n_poses)
 
     def jacobian(self, q: np.ndarray, parameters=None) -> np.ndarray:
-        """Position Jacobian ``(N, 3 K, P)`` (mm per mm or rad) at ``q`` (N, n) rad: the rows
-        of the K measured points of each pose together."""
+        """Measurement Jacobian at ``q`` (N, n) rad: ``(N, 3 K, P)`` (mm per mm or rad), the
+        rows of the K measured points of each pose together; for full pose ``(N, 6, P)``,
+        position rows then orientation rows times the orientation weight."""
         names = self.robot.parameter_names()
         idx = [names.index(p) for p in (parameters or self.parameters)]
         q = np.atleast_2d(q)
+        if self.orientation_weight is not None:
+            jac = parameter_jacobian(self.robot, q, orientation=True)[..., idx]
+            jac[:, 3:] *= self.orientation_weight
+            return jac
         k = self.points_per_pose
         rows = np.repeat(q, k, axis=0) if self.targets else q
         jac = parameter_jacobian(self.robot, rows, self.target_index(len(q)))[..., idx]
         return jac.reshape(len(q), 3 * k, len(idx))
 
 
-def design_model(robot: Robot, targets: tuple[str, ...] = ()) -> DesignModel:
+def design_model(robot: Robot, targets: tuple[str, ...] = (), orientation_weight: float | None = None) -> DesignModel:
     """The parameters ``robocal identify`` would estimate from position-only data of the
-    TCP, or of ``targets`` (ids of the robot's targets, each measured at every pose)."""
+    TCP, or of ``targets`` (ids of the robot's targets, each measured at every pose), or
+    from full-pose data of the TCP (``orientation_weight`` mm/rad given)."""
     # the same candidate list and structural analysis as identify, so both agree on P
     from robocal.identify.least_squares import model_parameters
 
@@ -143,9 +158,13 @@ def design_model(robot: Robot, targets: tuple[str, ...] = ()) -> DesignModel:
                          f"{', '.join(robot.target_ids) or 'none'}); give their nominal offsets under 'targets:'")
     if len(set(targets)) != len(targets):
         raise InputError(f"--targets names a target twice: {', '.join(targets)}")
+    if targets and orientation_weight is not None:
+        raise InputError("full-pose planning is for the TCP's pose: not with --targets")
     work = replace(robot, targets=tuple((t, tuple(robot.target_offset(t))) for t in targets)).in_base_frame()
-    _, _, structural = model_parameters(work, False, bool(targets), (), RANK_TOLERANCE)
-    return DesignModel(work, tuple(structural.kept), tuple(tuple(d) for d in structural.dropped), targets)
+    full = orientation_weight is not None
+    _, _, structural = model_parameters(work, full, bool(targets), (), RANK_TOLERANCE)
+    return DesignModel(work, tuple(structural.kept), tuple(tuple(d) for d in structural.dropped), targets,
+                       orientation_weight)
 
 
 def check_in_limits(robot: Robot, q: np.ndarray, lines, path: str) -> None:

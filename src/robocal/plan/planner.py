@@ -63,6 +63,8 @@ class PlanSettings:
     refine_rounds : rounds of local refinement around the chosen poses, beyond the pool
         (0: the chosen poses are pool members)
     targets : ids of the robot's targets (SMRs) measured at every pose; empty: the TCP
+    orientation_weight : mm per rad; given, the TCP's full pose is measured (a 6-DoF probe)
+        with orientation noise ``sigma / orientation_weight`` rad, as identify weighs it
     """
 
     n_candidates: int = 10_000
@@ -74,6 +76,7 @@ class PlanSettings:
     max_sweeps: int = 6
     refine_rounds: int = 4
     targets: tuple[str, ...] = ()
+    orientation_weight: float | None = None
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,7 @@ class Plan:
     refined : chosen poses replaced by nearby admissible ones in the local refinement (of N)
     seconds : planning time
     targets : the robot's targets measured at every pose (empty: the TCP)
+    orientation_weight : mm per rad for full-pose measurement (None: positions only)
     """
 
     robot: str
@@ -175,6 +179,7 @@ class Plan:
     refined: int
     seconds: float
     targets: tuple[str, ...] = ()
+    orientation_weight: float | None = None
 
     def summary(self) -> dict:
         """JSON-ready figures (mm, deg)."""
@@ -189,6 +194,8 @@ class Plan:
             "candidates_sampled": self.sampled,
             "evaluated_on": self.evaluated_on,
             "targets": list(self.targets),
+            "full_pose": self.orientation_weight is not None,
+            "orientation_weight_mm_per_rad": self.orientation_weight,
             "constraints": list(self.constraints),
             "curve": [{"n": c.n, "expected_rms_mm": _finite(c.expected_rms_mm),
                        "random_expected_rms_mm": _finite(c.random_expected_rms_mm)} for c in self.curve],
@@ -278,7 +285,7 @@ def _setup(robot: Robot, settings: PlanSettings, task_q: np.ndarray | None, task
         raise InputError(f"unknown criterion {settings.criterion!r} (known: {', '.join(CRITERIA)})")
     if settings.sigma <= 0:
         raise InputError(f"sigma must be positive, got {settings.sigma:g} mm")
-    model = design_model(robot, settings.targets)
+    model = design_model(robot, settings.targets, settings.orientation_weight)
     pool = candidate_pool(model.robot, settings.n_candidates, settings.constraints, np.random.default_rng(settings.seed),
                           targets=model.targets)
     if len(pool) < max(model.size, 2):
@@ -291,11 +298,12 @@ def _setup(robot: Robot, settings: PlanSettings, task_q: np.ndarray | None, task
     scale = np.sqrt(np.mean(np.sum(raw**2, axis=1), axis=0))
     scale[scale <= 0] = 1.0
     jac = raw / scale
+    rows = model.position_rows  # the error predicted is of positions
     if task_q is not None:
-        weight = mean_information(model.jacobian(task_q) / scale)
+        weight = mean_information(model.jacobian(task_q)[:, :rows] / scale)
         evaluation_q, where = task_q, f"{len(task_q)} task poses" + (f" ({task_name})" if task_name else "")
     else:
-        weight = mean_information(jac)
+        weight = mean_information(jac[:, :rows])
         evaluation_q, where = pool.q, f"the {len(pool)} candidate poses (the admissible workspace)"
     if model.targets:
         weight = weight / model.points_per_pose  # the RMS is per measured point, not per pose
@@ -326,7 +334,7 @@ def _predict(setup: _Setup, q: np.ndarray, sigma: float) -> Prediction:
         k, ev = model.points_per_pose, setup.evaluation_q
         rows = (np.repeat(q, k, axis=0), np.repeat(ev, k, axis=0)) if model.targets else (q, ev)
         rms = noise_floor_rms(model.robot, list(ident.kept), *rows, sigma, model.target_index(len(q)),
-                              model.target_index(len(ev)))
+                              model.target_index(len(ev)), model.orientation_weight)
     else:
         rms = math.inf
     return Prediction(
@@ -506,6 +514,7 @@ def plan_poses(
         refined=refined.moved,
         seconds=time.perf_counter() - start,
         targets=setup.model.targets,
+        orientation_weight=setup.model.orientation_weight,
     )
 
 
