@@ -85,7 +85,7 @@ def candidate_pool(
 
 @dataclass(frozen=True)
 class DesignModel:
-    """What identification will estimate from position measurements of the TCP.
+    """What identification will estimate from measurements of the TCP (or of several targets).
 
     Attributes
     ----------

@@ -390,7 +390,7 @@ def _curve(setup: _Setup, order: np.ndarray, n: int, chosen_rms: float, sigma: f
 
 def _too_few(n: int, p: int) -> InputError:
     return InputError(
-        f"--n {n} is too few: {p} parameters are identifiable from position measurements of this robot, "
+        f"--n {n} is too few: {p} parameters are identifiable from these measurements of this robot, "
         f"so identification needs at least {p} poses (better {3 * p})"
     )
 
@@ -539,7 +539,7 @@ def evaluate_poses(
     distinct = len(np.unique(np.round(q, 9), axis=0))
     if distinct < p:
         raise InputError(
-            f"{distinct} distinct poses are too few: {p} parameters are identifiable from position "
+            f"{distinct} distinct poses are too few: {p} parameters are identifiable from these "
             f"measurements of this robot, so identification needs at least {p} poses", path
         )
     bad = violations(setup.model.robot, q, settings.constraints, setup.model.targets)
