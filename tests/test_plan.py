@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from robocal.errors import InputError
 from robocal.identify import identify, noise_floor_rms
@@ -405,6 +405,7 @@ segment = st.lists(st.floats(-100, 100), min_size=3, max_size=3)
 
 @settings(max_examples=150, deadline=None)
 @given(segment, segment, segment, segment)
+@example([0.0, 1.192092896e-07, 1.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0])  # nearly antiparallel, touching
 def test_segment_distance_is_the_closest_approach(p1, q1, p2, q2):
     p1, q1, p2, q2 = map(np.array, (p1, q1, p2, q2))
     if np.linalg.norm(q1 - p1) < 1e-3 or np.linalg.norm(q2 - p2) < 1e-3:

@@ -96,6 +96,14 @@ def checked_pairs(robot: Robot, radius: float) -> np.ndarray:
     return np.array(pairs, dtype=int).reshape(-1, 2)
 
 
+def _point_segment_distances(x: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Distances ``(...)`` from points ``x`` to segments ``p-q`` (all ``(..., 3)``, mm)."""
+    d = q - p
+    t = np.clip(np.sum((x - p) * d, axis=-1) / np.sum(d * d, axis=-1), 0.0, 1.0)
+    gap = x - (p + t[..., None] * d)
+    return np.sqrt(np.sum(gap * gap, axis=-1))
+
+
 def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
     """Shortest distances between segments ``p1-q1`` and ``p2-q2`` (Ericson, *Real-Time
     Collision Detection*, 5.1.9), vectorised.
@@ -108,6 +116,7 @@ def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nda
     -------
     (...) array, mm
     """
+    p1, q1, p2, q2 = np.broadcast_arrays(p1, q1, p2, q2)
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a = np.sum(d1 * d1, axis=-1)
     e = np.sum(d2 * d2, axis=-1)
@@ -123,7 +132,15 @@ def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nda
     s = np.where(t < 0, np.clip(-c / a, 0.0, 1.0), np.where(t > 1, np.clip((b - c) / a, 0.0, 1.0), s))
     t = np.clip(t, 0.0, 1.0)
     gap = p1 + s[..., None] * d1 - (p2 + t[..., None] * d2)
-    return np.sqrt(np.sum(gap * gap, axis=-1))
+    dist = np.sqrt(np.sum(gap * gap, axis=-1))
+    if np.any(parallel):
+        # (nearly) parallel: s = 0 is one of many near-closest points; the closest approach
+        # is at an end of one of the segments
+        pp = parallel
+        ends = [_point_segment_distances(x[pp], p2[pp], q2[pp]) for x in (p1, q1)]
+        ends += [_point_segment_distances(x[pp], p1[pp], q1[pp]) for x in (p2, q2)]
+        dist[pp] = np.minimum(dist[pp], np.min(ends, axis=0))
+    return dist
 
 
 def beam_blocked(robot: Robot, q: np.ndarray, tracker_position, radius: float,
