@@ -1,9 +1,18 @@
 import robocal.single_thread_blas  # noqa: F401  (before numpy, as the CLI does)
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from robocal.model import load_preset
+
+# CI runs the property tests on a fixed set of examples, so that a red run is a regression and
+# not a newly drawn case; HYPOTHESIS_PROFILE=explore draws new, many more, to hunt for them.
+settings.register_profile("ci", derandomize=True, deadline=None)
+settings.register_profile("explore", max_examples=1000, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture
