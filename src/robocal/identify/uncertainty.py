@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robocal.kinematics.jacobian import parameter_jacobian
+from robocal.kinematics.jacobian import parameter_jacobian, weighted_pose_jacobian
 from robocal.model.robot import Robot
 
 
@@ -38,12 +38,8 @@ def noise_floor_rms(
     """
     names = robot.parameter_names()
     idx = [names.index(c) for c in identified]
-    if orientation_weight is None:
-        jc = parameter_jacobian(robot, q_calibration, target_index_calibration)[..., idx].reshape(-1, len(idx))
-    else:
-        jc = parameter_jacobian(robot, q_calibration, target_index_calibration, orientation=True)[..., idx]
-        jc[:, 3:] *= orientation_weight
-        jc = jc.reshape(-1, len(idx))
+    jc = weighted_pose_jacobian(robot, q_calibration, orientation_weight, target_index_calibration)
+    jc = jc[..., idx].reshape(-1, len(idx))
     jv = parameter_jacobian(robot, q_validation, target_index_validation)[..., idx].reshape(-1, len(idx))
     m = jv @ np.linalg.pinv(jc)
     return float(sigma * np.sqrt(np.sum(m * m) / len(q_validation)))

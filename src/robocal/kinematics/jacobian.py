@@ -139,6 +139,18 @@ def parameter_jacobian(
     return cols.transpose(2, 1, 0)
 
 
+def weighted_pose_jacobian(robot: Robot, q: np.ndarray, orientation_weight: float | None = None,
+                           target_index: np.ndarray | None = None) -> np.ndarray:
+    """:func:`parameter_jacobian` of what is measured: positions ``(N, 3, P)``, or with
+    ``orientation_weight`` (mm per rad) the full pose ``(N, 6, P)``, its orientation rows
+    times the weight (so all rows are in mm, as identification weighs them)."""
+    if orientation_weight is None:
+        return parameter_jacobian(robot, q, target_index)
+    jac = parameter_jacobian(robot, q, target_index, orientation=True)
+    jac[:, 3:] *= orientation_weight
+    return jac
+
+
 def geometric_jacobian(robot: Robot, q: np.ndarray, chain: Chain | None = None) -> np.ndarray:
     """Geometric Jacobian of the TCP w.r.t. the joint angles.
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from robocal.errors import InputError
-from robocal.kinematics.jacobian import parameter_jacobian
+from robocal.kinematics.jacobian import parameter_jacobian, weighted_pose_jacobian
 from robocal.model.robot import Robot
 from robocal.plan.constraints import Constraints, admissible
 from robocal.simulate.virtual_robot import random_configurations
@@ -135,9 +135,7 @@ class DesignModel:
         idx = [names.index(p) for p in (parameters or self.parameters)]
         q = np.atleast_2d(q)
         if self.orientation_weight is not None:
-            jac = parameter_jacobian(self.robot, q, orientation=True)[..., idx]
-            jac[:, 3:] *= self.orientation_weight
-            return jac
+            return weighted_pose_jacobian(self.robot, q, self.orientation_weight)[..., idx]
         k = self.points_per_pose
         rows = np.repeat(q, k, axis=0) if self.targets else q
         jac = parameter_jacobian(self.robot, rows, self.target_index(len(q)))[..., idx]
