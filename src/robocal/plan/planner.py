@@ -489,10 +489,10 @@ def plan_poses(
     rng = np.random.default_rng([settings.seed, 1])
     prediction = _predict(setup, q, sigma)
     baseline = _random_baseline(setup, n, settings.random_sets, sigma, rng)
-    chosen_rms = expected_rms(information_matrix(refined.jac), setup.weight, sigma)
+    chosen_info = information_matrix(refined.jac)
+    chosen_rms = expected_rms(chosen_info, setup.weight, sigma)
     curve = _curve(setup, order, n, chosen_rms, sigma, rng)
-    value = criterion_value(information_matrix(setup.model.jacobian(q) / setup.scale), settings.criterion,
-                            crit_weight, len(q))
+    value = criterion_value(chosen_info, settings.criterion, crit_weight, len(q))
     return Plan(
         robot=robot.name,
         q=q,
