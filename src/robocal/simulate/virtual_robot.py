@@ -126,6 +126,21 @@ def sampling_box(robot: Robot, margin: float = 0.05) -> tuple[np.ndarray, np.nda
     return lim[:, 0] + margin * span, lim[:, 1] - margin * span
 
 
+def _tcp_above_plane(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: TCP above the mounting plane and away from the first axis."""
+    p = tcp_positions(robot.in_base_frame(), q)
+    reach = robot.reach()
+    return (p[:, 2] > 0.05 * reach) & (np.hypot(p[:, 0], p[:, 1]) > 0.15 * reach)
+
+
+def _lifts_its_tcp(robot: Robot) -> bool:
+    """Whether the arm ever has its TCP above the mounting plane (a planar arm, one hung
+    upside down, does not: any configuration is sensible for it)."""
+    lo, hi = sampling_box(robot)
+    probe = np.random.default_rng(0).uniform(lo, hi, size=(256, robot.n_joints))
+    return bool(_tcp_above_plane(robot, probe).any())
+
+
 def sensible_configurations(robot: Robot, q: np.ndarray) -> np.ndarray:
     """``(N,)`` bool: configurations ``q`` (N, n) rad whose TCP is above the mounting plane
     and away from the first axis, a cheap stand-in for collision checking.
@@ -133,18 +148,8 @@ def sensible_configurations(robot: Robot, q: np.ndarray) -> np.ndarray:
     A robot that never lifts its TCP above the mounting plane (a planar arm, one hung
     upside down) gets no such filter: any configuration is sensible for it.
     """
-    local = robot.in_base_frame()
-    reach = robot.reach()
-
-    def above(qq):
-        p = tcp_positions(local, qq)
-        return (p[:, 2] > 0.05 * reach) & (np.hypot(p[:, 0], p[:, 1]) > 0.15 * reach)
-
-    lo, hi = sampling_box(robot)
-    probe = np.random.default_rng(0).uniform(lo, hi, size=(256, robot.n_joints))
-    if not above(probe).any():
-        return np.ones(len(q), bool)
-    return above(np.atleast_2d(q))
+    q = np.atleast_2d(q)
+    return _tcp_above_plane(robot, q) if _lifts_its_tcp(robot) else np.ones(len(q), bool)
 
 
 def random_configurations(robot: Robot, n: int, rng: np.random.Generator, margin: float = 0.05) -> np.ndarray:
@@ -153,10 +158,11 @@ def random_configurations(robot: Robot, n: int, rng: np.random.Generator, margin
     Uniform in :func:`sampling_box`, keeping the :func:`sensible_configurations`.
     """
     lo, hi = sampling_box(robot, margin)
+    filtered = _lifts_its_tcp(robot)  # decided once, not per batch
     out = np.zeros((0, robot.n_joints))
     for _ in range(200):
         q = rng.uniform(lo, hi, size=(max(4 * n, 64), robot.n_joints))
-        out = np.vstack([out, q[sensible_configurations(robot, q)]])
+        out = np.vstack([out, q[_tcp_above_plane(robot, q)] if filtered else q])
         if len(out) >= n:
             return out[:n]
     raise InputError(f"{robot.name}: could not find {n} configurations with the TCP above the mounting plane "
