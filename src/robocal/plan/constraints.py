@@ -133,7 +133,9 @@ def violations(robot: Robot, q: np.ndarray, constraints: Constraints,
     out: dict[str, np.ndarray] = {}
     needs_tcp = constraints.box is not None or constraints.tracker is not None
     pose = forward_kinematics(robot.in_base_frame(), q) if needs_tcp else None
-    points = measured_points(robot, q, targets) if needs_tcp else None
+    points = None
+    if needs_tcp:  # the TCP is in the pose already: no second forward pass for it
+        points = measured_points(robot, q, targets) if targets else pose[:, None, :3, 3]
     what = "TCP" if not targets else "an SMR"
     if constraints.box is not None:
         lo, hi = np.array(constraints.box[:3]), np.array(constraints.box[3:])
